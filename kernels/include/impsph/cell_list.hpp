@@ -1,0 +1,115 @@
+#pragma once
+// Cell-list neighbour search.
+//
+// sort() bins the particles into cells of edge >= (radius + skin) / k by a stable counting sort and
+// reorders the view's fields into cell order, so a cell is a contiguous index range and a row of
+// neighbouring cells along x is one range too: the inner loop reads j contiguously, no gathers.
+// Owned particles stay in [0, n_owned) and ghosts in [n_owned, n_total); each is sorted on its
+// own, so a cell has one owned and one ghost range. permutation()[new] = old lets a host map back.
+//
+// The list stays valid while every particle has moved less than skin/2 from where it was at
+// sort(): then all pairs closer than radius are among the candidates. still_valid() checks that.
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <stdexcept>
+#include <utility>
+#include <vector>
+
+#include "impsph/aligned.hpp"
+#include "impsph/particles.hpp"
+
+namespace impsph {
+
+enum class Boundary {
+  open,      // bounding box taken from the data at every sort()
+  periodic,  // [lo, hi) wraps; positions are wrapped into it by sort()
+  bounded,   // [lo, hi] is the domain; a particle outside it is an error
+};
+
+template <class Real, int Dim>
+struct CellListOptions {
+  Real radius = 0;         // interaction radius: the kernel support 2h
+  Real skin = 0;           // extra search radius for positions that move after sort()
+  // k: cell edge (radius + skin) / k, stencil of 2k + 1 cells per axis. k = 1 measures fastest
+  // for the SIMD sweep (longer contiguous runs outweigh the extra candidates; see README).
+  int cells_per_radius = 1;
+  std::array<Boundary, Dim> boundary{};  // open on every axis by default
+  std::array<Real, Dim> lo{}, hi{};      // the box of periodic and bounded axes
+};
+
+// A contiguous run of candidate neighbours; shift is the periodic image offset:
+// the separation to use is (x_i - shift) - x_j.
+template <class Real, int Dim>
+struct CellRange {
+  std::size_t begin;
+  std::size_t end;
+  std::array<Real, Dim> shift;
+};
+
+template <class Real, int Dim>
+class CellList {
+ public:
+  using Options = CellListOptions<Real, Dim>;
+  using Range = CellRange<Real, Dim>;
+
+  explicit CellList(const Options& options);
+
+  // Bins view.x and reorders every non-null field of the view into cell order.
+  void sort(ParticleView<Real, Dim>& view);
+
+  // Applies the last sort's permutation to another per-particle array of length n_total.
+  template <class T>
+  void permute(T* field) const {
+    std::vector<T> tmp(field, field + n_total_);
+    const std::size_t n = n_total_;
+#pragma omp parallel for schedule(static)
+    for (std::size_t i = 0; i < n; ++i) field[i] = tmp[perm_[i]];
+  }
+
+  // True while every particle is within skin/2 of its position at the last sort().
+  bool still_valid(const std::array<const Real*, Dim>& x) const;
+  // Largest distance of a particle from its position at the last sort().
+  Real max_displacement(const std::array<const Real*, Dim>& x) const;
+
+  // Candidate ranges for the particles of one cell (cleared and refilled).
+  void candidate_ranges(std::size_t cell, std::vector<Range>& out) const;
+
+  std::size_t num_cells() const { return num_cells_; }
+  std::pair<std::size_t, std::size_t> owned_particles(std::size_t cell) const {
+    return {owned_start_[cell], owned_start_[cell + 1]};
+  }
+  std::pair<std::size_t, std::size_t> ghost_particles(std::size_t cell) const {
+    return {n_owned_ + ghost_start_[cell], n_owned_ + ghost_start_[cell + 1]};
+  }
+  std::size_t cell_of(std::size_t i) const { return cell_of_[i]; }
+  const std::vector<std::size_t>& permutation() const { return perm_; }
+  std::array<std::size_t, Dim> grid() const { return ncell_; }
+  std::array<Real, Dim> cell_edge() const { return edge_; }
+  std::size_t n_owned() const { return n_owned_; }
+  std::size_t n_total() const { return n_total_; }
+  bool empty() const { return n_total_ == 0 && num_cells_ == 0; }
+  const Options& options() const { return opt_; }
+  // Upper bound on candidate ranges per cell (for preallocation).
+  std::size_t max_ranges() const;
+
+ private:
+  void set_up_grid(const std::array<const Real*, Dim>& x);
+  std::size_t cell_index(const std::array<Real, Dim>& pos) const;
+
+  Options opt_;
+  std::size_t n_owned_ = 0, n_total_ = 0, num_cells_ = 0;
+  std::array<std::size_t, Dim> ncell_{};
+  std::array<Real, Dim> origin_{}, edge_{}, inv_edge_{}, period_{};
+  std::vector<std::size_t> owned_start_, ghost_start_;  // size num_cells + 1
+  std::vector<std::uint32_t> cell_of_;
+  std::vector<std::size_t> perm_;
+  std::array<AlignedVector<Real>, Dim> x_ref_;  // positions at the last sort, in cell order
+};
+
+extern template class CellList<float, 2>;
+extern template class CellList<float, 3>;
+extern template class CellList<double, 2>;
+extern template class CellList<double, 3>;
+
+}  // namespace impsph

@@ -1,0 +1,34 @@
+#pragma once
+// The few math primitives the pair physics uses, for plain scalars and xsimd batches alike, so
+// one evaluator body serves the scalar reference path and every SIMD architecture.
+#include <cmath>
+
+#include <xsimd/xsimd.hpp>
+
+namespace impsph {
+
+inline float sqrt_of(float x) { return std::sqrt(x); }
+inline double sqrt_of(double x) { return std::sqrt(x); }
+template <class T, class A>
+xsimd::batch<T, A> sqrt_of(const xsimd::batch<T, A>& x) {
+  return xsimd::sqrt(x);
+}
+
+// a * b + c. Scalars stay a multiply and an add (std::fma is a slow library call on targets
+// without FMA); batches use the hardware fused form where the arch has it.
+inline float mul_add(float a, float b, float c) { return a * b + c; }
+inline double mul_add(double a, double b, double c) { return a * b + c; }
+template <class T, class A>
+xsimd::batch<T, A> mul_add(const xsimd::batch<T, A>& a, const xsimd::batch<T, A>& b,
+                           const xsimd::batch<T, A>& c) {
+  return xsimd::fma(a, b, c);
+}
+
+inline float lane_sum(float x) { return x; }
+inline double lane_sum(double x) { return x; }
+template <class T, class A>
+T lane_sum(const xsimd::batch<T, A>& x) {
+  return xsimd::hadd(x);
+}
+
+}  // namespace impsph

@@ -1,0 +1,213 @@
+#include "impsph/operators.hpp"
+
+#include <atomic>
+#include <cstdlib>
+#include <stdexcept>
+
+#include "impsph/evaluators.hpp"
+#include "impsph/pair_loop.hpp"
+#include "sweep_instances.hpp"
+
+#if IMPSPH_SIMD_X86
+IMPSPH_SWEEP_INSTANCES(extern, xsimd::avx512bw)
+IMPSPH_SWEEP_INSTANCES(extern, xsimd::fma3<xsimd::avx2>)
+IMPSPH_SWEEP_INSTANCES(extern, xsimd::sse2)
+#else
+IMPSPH_SWEEP_INSTANCES(extern, xsimd::default_arch)
+#endif
+
+namespace impsph {
+
+namespace {
+
+enum class Arch { avx512, avx2, sse2, generic };
+
+struct ArchInfo {
+  Arch arch;
+  const char* name;
+};
+
+#if IMPSPH_SIMD_X86
+constexpr ArchInfo arch_table[] = {{Arch::avx512, "avx512"}, {Arch::avx2, "avx2+fma"}, {Arch::sse2, "sse2"}};
+
+bool cpu_supports(Arch a) {
+  const auto cpu = xsimd::available_architectures();
+  switch (a) {
+    case Arch::avx512: return cpu.avx512f && cpu.avx512cd && cpu.avx512dq && cpu.avx512bw;
+    case Arch::avx2: return cpu.fma3_avx2;
+    case Arch::sse2: return cpu.sse2;
+    default: return false;
+  }
+}
+#else
+constexpr ArchInfo arch_table[] = {{Arch::generic, xsimd::default_arch::name()}};
+bool cpu_supports(Arch) { return true; }
+#endif
+
+Arch best_arch() {
+  for (const auto& a : arch_table)
+    if (cpu_supports(a.arch)) return a.arch;
+  return arch_table[std::size(arch_table) - 1].arch;
+}
+
+Arch arch_by_name(const std::string& name) {
+  if (name == "best") return best_arch();
+  for (const auto& a : arch_table) {
+    if (name != a.name) continue;
+    if (!cpu_supports(a.arch))
+      throw std::invalid_argument("SIMD arch '" + name + "' is not supported by this CPU");
+    return a.arch;
+  }
+  std::string known;
+  for (const auto& a : arch_table) known += std::string(known.empty() ? "" : ", ") + a.name;
+  throw std::invalid_argument("unknown SIMD arch '" + name + "' (known: best, " + known + ")");
+}
+
+Arch initial_arch() {
+  const char* env = std::getenv("IMPSPH_SIMD");
+  return env && *env ? arch_by_name(env) : best_arch();
+}
+
+std::atomic<Arch>& current_arch() {
+  static std::atomic<Arch> arch{initial_arch()};
+  return arch;
+}
+
+template <class Real, int Dim, class Evaluator>
+void run_simd(const CellList<Real, Dim>& cells, const WendlandC2<Real, Dim>& kernel,
+              const PositionArrays<Real, Dim>& x, const Evaluator& ev) {
+  const SimdSweep sweep;
+  switch (current_arch().load()) {
+#if IMPSPH_SIMD_X86
+    case Arch::avx512: return sweep(xsimd::avx512bw{}, cells, kernel, x, ev);
+    case Arch::avx2: return sweep(xsimd::fma3<xsimd::avx2>{}, cells, kernel, x, ev);
+    default: return sweep(xsimd::sse2{}, cells, kernel, x, ev);
+#else
+    default: return sweep(xsimd::default_arch{}, cells, kernel, x, ev);
+#endif
+  }
+}
+
+template <class Real, int Dim>
+PositionArrays<Real, Dim> checked_inputs(const char* op, const CellList<Real, Dim>& cells,
+                                            const WendlandC2<Real, Dim>& kernel,
+                                            const ParticleView<Real, Dim>& in, bool need_p, bool need_u,
+                                            const RateView<Real, Dim>& out, bool need_grad, bool need_div) {
+  auto fail = [&](const std::string& why) { throw std::invalid_argument(std::string(op) + ": " + why); };
+  if (in.n_total != cells.n_total() || in.n_owned != cells.n_owned())
+    fail("the view has " + std::to_string(in.n_owned) + " owned / " + std::to_string(in.n_total) +
+         " total particles but the cell list was sorted with " + std::to_string(cells.n_owned()) + " / " +
+         std::to_string(cells.n_total()));
+  if (kernel.support > cells.options().radius)
+    fail("kernel support " + std::to_string(kernel.support) + " exceeds the cell list radius " +
+         std::to_string(cells.options().radius) + " (neighbours would be missed)");
+  if (in.n_total == 0) return {};
+  PositionArrays<Real, Dim> x;
+  for (int d = 0; d < Dim; ++d) {
+    if (!in.x[d]) fail("position component " + std::to_string(d) + " is null");
+    if (need_u && !in.u[d]) fail("velocity component " + std::to_string(d) + " is null");
+    if (need_grad && !out.grad[d] && in.n_owned) fail("gradient output component " + std::to_string(d) + " is null");
+    x[d] = in.x[d];
+  }
+  if (!in.vol) fail("volume field is null (set vol = m / rho)");
+  if (need_p && !in.p) fail("pressure field is null");
+  if (need_div && !out.div && in.n_owned) fail("divergence output is null");
+  return x;
+}
+
+template <class Real, int Dim, class Evaluator>
+void run(ScalarPath, const CellList<Real, Dim>& cells, const WendlandC2<Real, Dim>& kernel,
+         const PositionArrays<Real, Dim>& x, const Evaluator& ev) {
+  sweep_scalar(cells, kernel, x, ev);
+}
+
+template <class Real, int Dim, class Evaluator>
+void run(SimdPath, const CellList<Real, Dim>& cells, const WendlandC2<Real, Dim>& kernel,
+         const PositionArrays<Real, Dim>& x, const Evaluator& ev) {
+  run_simd(cells, kernel, x, ev);
+}
+
+template <class Real, int Dim>
+std::array<const Real*, Dim> const_ptrs(const std::array<Real*, Dim>& a) {
+  std::array<const Real*, Dim> c;
+  for (int d = 0; d < Dim; ++d) c[d] = a[d];
+  return c;
+}
+
+}  // namespace
+
+template <class Real, int Dim, class Path>
+void gradient(Path path, const CellList<Real, Dim>& cells, const WendlandC2<Real, Dim>& kernel,
+              const ParticleView<Real, Dim>& in, const RateView<Real, Dim>& out) {
+  const auto x = checked_inputs("gradient", cells, kernel, in, true, false, out, true, false);
+  if (in.n_owned == 0) return;
+  run(path, cells, kernel, x, GradientEvaluator<Real, Dim>{in.vol, in.p, out.grad});
+}
+
+template <class Real, int Dim, class Path>
+void divergence(Path path, const CellList<Real, Dim>& cells, const WendlandC2<Real, Dim>& kernel,
+                const ParticleView<Real, Dim>& in, const RateView<Real, Dim>& out) {
+  const auto x = checked_inputs("divergence", cells, kernel, in, false, true, out, false, true);
+  if (in.n_owned == 0) return;
+  run(path, cells, kernel, x, DivergenceEvaluator<Real, Dim>{in.vol, const_ptrs<Real, Dim>(in.u), out.div});
+}
+
+template <class Real, int Dim, class Path>
+void grad_div(Path path, const CellList<Real, Dim>& cells, const WendlandC2<Real, Dim>& kernel,
+              const ParticleView<Real, Dim>& in, const RateView<Real, Dim>& out) {
+  const auto x = checked_inputs("grad_div", cells, kernel, in, true, true, out, true, true);
+  if (in.n_owned == 0) return;
+  run(path, cells, kernel, x,
+      GradDivEvaluator<Real, Dim>{in.vol, in.p, const_ptrs<Real, Dim>(in.u), out.grad, out.div});
+}
+
+std::string simd_arch() {
+  const Arch a = current_arch().load();
+  for (const auto& info : arch_table)
+    if (info.arch == a) return info.name;
+  return "unknown";
+}
+
+std::vector<std::string> available_simd_archs() {
+  std::vector<std::string> names;
+  for (const auto& a : arch_table)
+    if (cpu_supports(a.arch)) names.emplace_back(a.name);
+  return names;
+}
+
+void set_simd_arch(const std::string& name) { current_arch().store(arch_by_name(name)); }
+
+template <class Real>
+std::size_t simd_width() {
+  switch (current_arch().load()) {
+#if IMPSPH_SIMD_X86
+    case Arch::avx512: return 64 / sizeof(Real);
+    case Arch::avx2: return 32 / sizeof(Real);
+    default: return 16 / sizeof(Real);
+#else
+    default: return xsimd::batch<Real, xsimd::default_arch>::size;
+#endif
+  }
+}
+
+#define IMPSPH_OPERATORS(REAL, DIM, PATH)                                                          \
+  template void gradient(PATH, const CellList<REAL, DIM>&, const WendlandC2<REAL, DIM>&,          \
+                         const ParticleView<REAL, DIM>&, const RateView<REAL, DIM>&);              \
+  template void divergence(PATH, const CellList<REAL, DIM>&, const WendlandC2<REAL, DIM>&,        \
+                           const ParticleView<REAL, DIM>&, const RateView<REAL, DIM>&);            \
+  template void grad_div(PATH, const CellList<REAL, DIM>&, const WendlandC2<REAL, DIM>&,          \
+                         const ParticleView<REAL, DIM>&, const RateView<REAL, DIM>&);
+
+#define IMPSPH_OPERATORS_PATHS(REAL, DIM) \
+  IMPSPH_OPERATORS(REAL, DIM, ScalarPath) \
+  IMPSPH_OPERATORS(REAL, DIM, SimdPath)
+
+IMPSPH_OPERATORS_PATHS(float, 2)
+IMPSPH_OPERATORS_PATHS(float, 3)
+IMPSPH_OPERATORS_PATHS(double, 2)
+IMPSPH_OPERATORS_PATHS(double, 3)
+
+template std::size_t simd_width<float>();
+template std::size_t simd_width<double>();
+
+}  // namespace impsph

@@ -1,0 +1,277 @@
+// Cell list against brute force: identical neighbour sets (open, periodic, ghosts, faces),
+// 2D and 3D, after the reorder, for several subdivisions k.
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <set>
+
+#include "support.hpp"
+
+namespace impsph::test {
+namespace {
+
+template <class T>
+class CellListTest : public ::testing::Test {};
+TYPED_TEST_SUITE(CellListTest, Configs, ConfigNames);
+
+// Neighbour sets from the cell list's candidate ranges: for every owned i, the j within radius
+// (using the range's periodic shift), with a count of how often each (i, j) was offered.
+template <class Real, int Dim>
+std::vector<std::map<std::size_t, int>> neighbours_from_cells(const CellList<Real, Dim>& cl,
+                                                              const ParticleView<Real, Dim>& v,
+                                                              long double radius) {
+  std::vector<std::map<std::size_t, int>> nb(v.n_owned);
+  std::vector<CellRange<Real, Dim>> ranges;
+  for (std::size_t c = 0; c < cl.num_cells(); ++c) {
+    cl.candidate_ranges(c, ranges);
+    EXPECT_LE(ranges.size(), cl.max_ranges());
+    const auto [b, e] = cl.owned_particles(c);
+    for (std::size_t i = b; i < e; ++i) {
+      EXPECT_EQ(cl.cell_of(i), c);
+      for (const auto& r : ranges)
+        for (std::size_t j = r.begin; j < r.end; ++j) {
+          long double r2 = 0;
+          for (int d = 0; d < Dim; ++d) {
+            const long double dx = (long double)v.x[d][i] - r.shift[d] - v.x[d][j];
+            r2 += dx * dx;
+          }
+          if (r2 < radius * radius) ++nb[i][j];
+        }
+    }
+  }
+  return nb;
+}
+
+// Brute force with the minimum image on periodic axes.
+template <class Real, int Dim>
+std::vector<std::set<std::size_t>> neighbours_brute(const ParticleView<Real, Dim>& v, long double radius,
+                                                    const CellListOptions<Real, Dim>& o) {
+  std::vector<std::set<std::size_t>> nb(v.n_owned);
+  for (std::size_t i = 0; i < v.n_owned; ++i)
+    for (std::size_t j = 0; j < v.n_total; ++j) {
+      long double r2 = 0;
+      for (int d = 0; d < Dim; ++d) {
+        long double dx = (long double)v.x[d][i] - v.x[d][j];
+        if (o.boundary[d] == Boundary::periodic) {
+          const long double L = (long double)o.hi[d] - o.lo[d];
+          dx -= L * std::round(dx / L);
+        }
+        r2 += dx * dx;
+      }
+      if (r2 < radius * radius) nb[i].insert(j);
+    }
+  return nb;
+}
+
+template <class Real, int Dim>
+void expect_same_neighbours(ParticleArrays<Real, Dim>& P, CellListOptions<Real, Dim> o) {
+  const auto before = P;  // to check the permutation maps back
+  CellList<Real, Dim> cl(o);
+  auto v = P.view();
+  cl.sort(v);
+  // The reorder is a permutation that keeps owned in [0, n_owned) and ghosts after.
+  const auto& perm = cl.permutation();
+  ASSERT_EQ(perm.size(), P.n_total());
+  for (std::size_t i = 0; i < P.n_total(); ++i) {
+    ASSERT_EQ(i < P.n_owned(), perm[i] < P.n_owned());
+    EXPECT_EQ(P.p[i], before.p[perm[i]]);
+    EXPECT_EQ(P.u[0][i], before.u[0][perm[i]]);
+    if (o.boundary[0] != Boundary::periodic) {
+      EXPECT_EQ(P.x[0][i], before.x[0][perm[i]]);
+    }
+  }
+  const long double radius = o.radius;
+  const auto from_cells = neighbours_from_cells(cl, v, radius);
+  const auto brute = neighbours_brute(v, radius, o);
+  std::size_t pairs = 0;
+  for (std::size_t i = 0; i < P.n_owned(); ++i) {
+    std::set<std::size_t> got;
+    for (const auto& [j, count] : from_cells[i]) {
+      EXPECT_EQ(count, 1) << "pair (" << i << ", " << j << ") offered " << count << " times";
+      got.insert(j);
+    }
+    EXPECT_EQ(got, brute[i]) << "particle " << i;
+    pairs += got.size();
+  }
+  EXPECT_GT(pairs, P.n_owned());  // not a vacuous comparison
+}
+
+TYPED_TEST(CellListTest, RandomOpenDomainMatchesBruteForce) {
+  using Real = typename TypeParam::Real;
+  constexpr int Dim = TypeParam::dim;
+  for (int k : {1, 2, 3}) {
+    const int n = Dim == 2 ? 24 : 9;
+    auto P = make_particles<Real, Dim>(n, 0.1, 0.45, 7u + unsigned(k));
+    CellListOptions<Real, Dim> o;
+    o.radius = Real(0.4);
+    o.cells_per_radius = k;
+    SCOPED_TRACE("k = " + std::to_string(k));
+    expect_same_neighbours(P, o);
+  }
+}
+
+TYPED_TEST(CellListTest, SkinWidensTheCandidatesButNotTheNeighbours) {
+  using Real = typename TypeParam::Real;
+  constexpr int Dim = TypeParam::dim;
+  auto P = make_particles<Real, Dim>(Dim == 2 ? 20 : 8, 0.1, 0.3, 3u);
+  CellListOptions<Real, Dim> o;
+  o.radius = Real(0.25);
+  o.skin = Real(0.1);
+  expect_same_neighbours(P, o);
+}
+
+// A lattice whose spacing equals the cell edge puts particles exactly on cell faces, and pairs at
+// exactly the radius (which must be excluded: the support is open). Dyadic values make every
+// distance exact in float and double.
+TYPED_TEST(CellListTest, ParticlesOnCellFaces) {
+  using Real = typename TypeParam::Real;
+  constexpr int Dim = TypeParam::dim;
+  for (int k : {1, 2}) {
+    auto P = make_particles<Real, Dim>(Dim == 2 ? 16 : 7, 0.25, 0.0, 1u);
+    for (int d = 0; d < Dim; ++d)
+      for (std::size_t i = 0; i < P.n_total(); ++i) P.x[d][i] -= Real(0.125);  // onto multiples of 1/4
+    CellListOptions<Real, Dim> o;
+    o.radius = Real(0.5);
+    o.cells_per_radius = k;
+    SCOPED_TRACE("k = " + std::to_string(k));
+    expect_same_neighbours(P, o);
+  }
+}
+
+TYPED_TEST(CellListTest, PeriodicWrap) {
+  using Real = typename TypeParam::Real;
+  constexpr int Dim = TypeParam::dim;
+  for (int k : {1, 2}) {
+    const int n = Dim == 2 ? 20 : 8;
+    auto P = make_particles<Real, Dim>(n, 0.1, 0.45, 11u);
+    // Push some particles out of the box: sort() must wrap them.
+    for (std::size_t i = 0; i < P.n_total(); i += 7) P.x[0][i] += Real(n * 0.1);
+    for (std::size_t i = 3; i < P.n_total(); i += 11) P.x[1][i] -= Real(n * 0.1);
+    CellListOptions<Real, Dim> o;
+    o.radius = Real(0.3);
+    o.cells_per_radius = k;
+    for (int d = 0; d < Dim; ++d) {
+      o.boundary[d] = d == Dim - 1 ? Boundary::open : Boundary::periodic;
+      o.lo[d] = 0;
+      o.hi[d] = Real(n * 0.1);
+    }
+    SCOPED_TRACE("k = " + std::to_string(k));
+    expect_same_neighbours(P, o);
+    for (int d = 0; d + 1 < Dim; ++d)
+      for (std::size_t i = 0; i < P.n_total(); ++i) {
+        EXPECT_GE(P.x[d][i], o.lo[d]);
+        EXPECT_LT(P.x[d][i], o.hi[d]);
+      }
+  }
+}
+
+// The smallest periodic box allowed (length = 2 search radii): every stencil offset wraps.
+TYPED_TEST(CellListTest, SmallPeriodicBox) {
+  using Real = typename TypeParam::Real;
+  constexpr int Dim = TypeParam::dim;
+  auto P = make_particles<Real, Dim>(Dim == 2 ? 6 : 4, 0.1, 0.4, 5u);
+  CellListOptions<Real, Dim> o;
+  o.radius = Real(0.2);
+  o.cells_per_radius = 2;
+  for (int d = 0; d < Dim; ++d) {
+    o.boundary[d] = Boundary::periodic;
+    o.lo[d] = 0;
+    o.hi[d] = Real(Dim == 2 ? 0.6 : 0.4);
+  }
+  expect_same_neighbours(P, o);
+}
+
+TYPED_TEST(CellListTest, GhostsAreNeighboursButNotOwned) {
+  using Real = typename TypeParam::Real;
+  constexpr int Dim = TypeParam::dim;
+  const int n = Dim == 2 ? 20 : 8;
+  std::size_t slab = 1;
+  for (int d = 0; d + 1 < Dim; ++d) slab *= std::size_t(n);
+  auto P = make_particles<Real, Dim>(n, 0.1, 0.3, 13u, 3 * slab);  // top three layers are ghosts
+  CellListOptions<Real, Dim> o;
+  o.radius = Real(0.25);
+  expect_same_neighbours(P, o);
+  CellList<Real, Dim> cl(o);
+  auto v = P.view();
+  cl.sort(v);
+  std::size_t ghost_total = 0;
+  for (std::size_t c = 0; c < cl.num_cells(); ++c) {
+    const auto [b, e] = cl.ghost_particles(c);
+    EXPECT_GE(b, P.n_owned());
+    ghost_total += e - b;
+  }
+  EXPECT_EQ(ghost_total, 3 * slab);
+}
+
+TYPED_TEST(CellListTest, ValidityTracksDisplacement) {
+  using Real = typename TypeParam::Real;
+  constexpr int Dim = TypeParam::dim;
+  auto P = make_particles<Real, Dim>(6, 0.1, 0.2, 2u);
+  auto cl = sorted_cells(P, Real(0.2), 1, Real(0.04));
+  std::array<const Real*, Dim> x;
+  for (int d = 0; d < Dim; ++d) x[d] = P.x[d].data();
+  EXPECT_TRUE(cl.still_valid(x));
+  P.x[0][5] += Real(0.019);
+  EXPECT_TRUE(cl.still_valid(x));
+  P.x[0][5] += Real(0.002);
+  EXPECT_FALSE(cl.still_valid(x));
+  P.x[0][5] = std::numeric_limits<Real>::quiet_NaN();
+  EXPECT_FALSE(cl.still_valid(x));
+}
+
+TYPED_TEST(CellListTest, RejectsBadInput) {
+  using Real = typename TypeParam::Real;
+  constexpr int Dim = TypeParam::dim;
+  CellListOptions<Real, Dim> o;
+  o.radius = 0;
+  EXPECT_THROW((CellList<Real, Dim>{o}), std::invalid_argument);
+  o.radius = Real(0.2);
+  o.skin = -1;
+  EXPECT_THROW((CellList<Real, Dim>{o}), std::invalid_argument);
+  o.skin = 0;
+  o.cells_per_radius = 0;
+  EXPECT_THROW((CellList<Real, Dim>{o}), std::invalid_argument);
+  o.cells_per_radius = 1;
+  o.boundary[0] = Boundary::periodic;
+  o.hi[0] = Real(0.3);  // shorter than two radii
+  EXPECT_THROW((CellList<Real, Dim>{o}), std::invalid_argument);
+  o.hi[0] = -1;  // lo >= hi
+  EXPECT_THROW((CellList<Real, Dim>{o}), std::invalid_argument);
+
+  CellListOptions<Real, Dim> ok;
+  ok.radius = Real(0.2);
+  {
+    auto P = make_particles<Real, Dim>(4, 0.1, 0.0, 1u);
+    P.x[1][2] = std::numeric_limits<Real>::infinity();
+    CellList<Real, Dim> cl(ok);
+    auto v = P.view();
+    EXPECT_THROW(cl.sort(v), std::domain_error);
+  }
+  {
+    auto P = make_particles<Real, Dim>(4, 0.1, 0.0, 1u);
+    P.x[0][1] = Real(1e7);  // a stray particle: far too many cells
+    CellList<Real, Dim> cl(ok);
+    auto v = P.view();
+    EXPECT_THROW(cl.sort(v), std::invalid_argument);
+  }
+  {
+    auto P = make_particles<Real, Dim>(4, 0.1, 0.0, 1u);
+    CellListOptions<Real, Dim> bounded = ok;
+    bounded.boundary[0] = Boundary::bounded;
+    bounded.lo[0] = 0;
+    bounded.hi[0] = Real(0.3);  // the lattice reaches 0.35
+    CellList<Real, Dim> cl(bounded);
+    auto v = P.view();
+    EXPECT_THROW(cl.sort(v), std::domain_error);
+  }
+  {
+    auto P = make_particles<Real, Dim>(4, 0.1, 0.0, 1u);
+    CellList<Real, Dim> cl(ok);
+    auto v = P.view();
+    v.n_owned = v.n_total + 1;
+    EXPECT_THROW(cl.sort(v), std::invalid_argument);
+  }
+}
+
+}  // namespace
+}  // namespace impsph::test
