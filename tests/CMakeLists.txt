@@ -3,9 +3,19 @@ include(GoogleTest)
 
 add_executable(kernel_tests test_kernel.cpp test_cell_list.cpp test_operators.cpp)
 target_link_libraries(kernel_tests PRIVATE impsph::kernels GTest::gtest GTest::gtest_main)
-gtest_discover_tests(kernel_tests DISCOVERY_TIMEOUT 60)
+# ctest -j runs several OpenMP processes on few cores: spinning threads would starve each other.
+set(IMPSPH_TEST_ENV "OMP_WAIT_POLICY=PASSIVE")
+gtest_discover_tests(kernel_tests DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "${IMPSPH_TEST_ENV}")
 
 # The installed package works for a host code: find_package(impsph) + impsph::kernels.
 add_test(NAME InstalledPackage.ConsumerBuildsAndRuns
   COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${CMAKE_BINARY_DIR} -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/consumer
           -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer_work -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.cmake)
+
+if(TARGET impsph_driver)
+  add_executable(driver_tests test_eos.cpp test_integrators.cpp test_cli.cpp)
+  target_link_libraries(driver_tests PRIVATE impsph_driver GTest::gtest GTest::gtest_main)
+  target_compile_definitions(driver_tests PRIVATE IMPSPH_EXE="$<TARGET_FILE:impsph>")
+  add_dependencies(driver_tests impsph)
+  gtest_discover_tests(driver_tests DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "${IMPSPH_TEST_ENV}")
+endif()

@@ -1,0 +1,190 @@
+#pragma once
+// The implicit mid-point step (METHOD.md section 2), for either mid-point rule.
+//
+// Unknowns: the mid-point rates a = du/dt and d = drho/dt. Each iteration builds the mid state
+// from the current guess, evaluates the SPH rates there (one sweep) and updates the guess by
+// relaxation. A converged step's last update takes the unrelaxed rates.
+//
+// Residual of particle i, dimensionless in the acoustic energy norm (velocity in units of c0,
+// density relative to rho0, both as changes over the step):
+//   r_i = dt sqrt( |a*_i - a_i|^2 / c0^2 + (d*_i - d_i)^2 / rho0^2 )
+// The step converges when the 95th percentile of r_i is <= tol, the largest r_i <= tol_max, and
+// the power residual <= tol_power.
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
+#include <string>
+
+#include "integrator.hpp"
+#include "midpoint.hpp"
+
+namespace impsph {
+
+struct ResidualStats {
+  double p95 = 0, max = 0, power = 0;
+};
+
+template <class Real, int Dim, class Rule>
+class ImpIntegrator final : public Integrator<Real, Dim> {
+ public:
+  ImpIntegrator(State<Real, Dim>& s, const LinearEos<Real>& eos, const IntegratorSettings& cfg)
+      : eos_(eos), cfg_(cfg), nb_(Real(cfg.h), Real(cfg.skin * cfg.h), cfg.cells_per_radius, cfg.rebuild) {
+    const std::size_t n = s.n;
+    for (auto* f : fields_of(s)) f->resize(n, Real(0));
+    for (int k = 0; k < Dim; ++k) a_[k].assign(n, Real(0));
+    d_.assign(n, Real(0));
+    work_.resize(n);
+    for (auto* f : fields_of(s)) nb_.register_field(*f);
+    work_.register_with(nb_);
+    nb_.register_ids(s.id);
+  }
+
+  std::vector<AlignedVector<Real>*> carried_fields() override {
+    std::vector<AlignedVector<Real>*> f;
+    for (auto& c : a_) f.push_back(&c);
+    f.push_back(&d_);
+    return f;
+  }
+
+  StepReport step(State<Real, Dim>& s, double dt) override {
+    StepReport rep;
+    nb_.start_step();
+    const long sweeps0 = nb_.sweeps(), sorts0 = nb_.sorts();
+    double f = cfg_.alpha;
+    double prev = std::numeric_limits<double>::infinity();
+    for (int it = 0; it < cfg_.max_iters; ++it) {
+      build_mid_state(s, dt, it);
+      auto& xs = cfg_.positions == MidPositions::mid ? x_mid_ : s.x;
+      nb_.prepare(xs);
+      rep.powers = pressure_rates(nb_, xs, u_mid_, rho_mid_, vol_, p_mid_, work_, a_star_, d_star_);
+      const ResidualStats r = residuals(s, dt);
+      rep.iters = it + 1;
+      rep.residual = r.p95;
+      rep.residual_max = r.max;
+      rep.residual_power = r.power;
+      if (this->on_iteration) this->on_iteration(it, r.p95);
+      // A residual this large means the iterate is no longer a state of the fluid (velocity
+      // errors a million times c0): stop instead of iterating on garbage.
+      if (!std::isfinite(r.p95) || !std::isfinite(r.max) || r.max > 1e6)
+        throw Diverged("fixed-point iteration " + std::to_string(it) + " diverged (largest residual " +
+                       std::to_string(r.max) + ")");
+      rep.converged = r.p95 <= cfg_.tol && r.max <= cfg_.tol_max && r.power <= cfg_.tol_power;
+      if (rep.converged) {
+        // Converged: the last update is unrelaxed, the rates the mid state produced.
+        for (int k = 0; k < Dim; ++k) std::swap(a_[k], a_star_[k]);
+        std::swap(d_, d_star_);
+        break;
+      }
+      // Otherwise (also after the last allowed iteration) the relaxed update: where the map
+      // is stiff (|G'| ~ CFL), G(a) is further from the fixed point than the relaxed iterate.
+      if (cfg_.relax == Relaxation::automatic && it > 0 && r.p95 > cfg_.mindec * prev)
+        f = cfg_.inc + (1 - cfg_.inc) * f;
+      relax(Real(f));
+      prev = r.p95;
+    }
+    rep.relax_factor = f;
+    commit(s, dt);
+    rep.sweeps = nb_.sweeps() - sweeps0;
+    rep.sorts = nb_.sorts() - sorts0;
+    return rep;
+  }
+
+ private:
+  std::vector<AlignedVector<Real>*> fields_of(State<Real, Dim>& s) {
+    std::vector<AlignedVector<Real>*> f;
+    for (int k = 0; k < Dim; ++k)
+      for (auto* v : {&s.x[k], &s.u[k], &x_mid_[k], &u_mid_[k], &a_[k], &a_star_[k]}) f.push_back(v);
+    for (auto* v : {&s.rho, &s.m, &rho_mid_, &p_mid_, &vol_, &d_, &d_star_, &resid_}) f.push_back(v);
+    return f;
+  }
+
+  // u_mid = u_n + dt/2 a, rho_n+1 = rho_n + dt d, the rule's rho_mid and p_mid, V = m / rho_mid,
+  // r_mid = r_n + dt/2 u_mid.
+  void build_mid_state(State<Real, Dim>& s, double dt_d, int it) {
+    const Real dt = Real(dt_d), half = Real(0.5) * dt;
+    const bool mid_positions = cfg_.positions == MidPositions::mid;
+    const std::size_t n = s.n;
+    long long bad = -1;
+#pragma omp parallel for schedule(static) reduction(max : bad)
+    for (std::size_t i = 0; i < n; ++i) {
+      const Real rho1 = s.rho[i] + dt * d_[i];
+      if (!Rule::defined(s.rho[i], rho1)) bad = std::max(bad, (long long)i);
+      for (int k = 0; k < Dim; ++k) {
+        u_mid_[k][i] = s.u[k][i] + half * a_[k][i];
+        if (mid_positions) x_mid_[k][i] = s.x[k][i] + half * u_mid_[k][i];
+      }
+      rho_mid_[i] = Rule::density(s.rho[i], rho1);
+      p_mid_[i] = Rule::pressure(eos_, s.rho[i], rho1);
+      vol_[i] = s.m[i] / rho_mid_[i];
+    }
+    if (bad >= 0)
+      throw Diverged("fixed-point iteration " + std::to_string(it) + " left the mid-point rule's domain (" +
+                     Rule::scheme + ": the mid-point density is not positive)");
+  }
+
+  ResidualStats residuals(const State<Real, Dim>& s, double dt) {
+    const double wa = dt / double(eos_.c0), wd = dt / double(eos_.rho0);
+    const std::size_t n = s.n;
+    const auto power = deterministic_sums<1>(n, [&](std::size_t i) {
+      double r2 = 0, ua = 0;
+      for (int k = 0; k < Dim; ++k) {
+        const double da = double(a_star_[k][i]) - double(a_[k][i]);
+        r2 += wa * wa * da * da;
+        ua += double(u_mid_[k][i]) * da;
+      }
+      const double dd = double(d_star_[i]) - double(d_[i]);
+      r2 += wd * wd * dd * dd;
+      resid_[i] = Real(std::sqrt(r2));
+      const double rm = double(rho_mid_[i]);
+      return std::array<double, 1>{double(s.m[i]) * (std::fabs(ua) + std::fabs(double(p_mid_[i]) / (rm * rm) * dd))};
+    });
+    ResidualStats r;
+    r.power = dt * power[0] / cfg_.energy_scale;
+    if (n == 0) return r;
+    sorted_.assign(resid_.begin(), resid_.end());
+    const std::size_t rank = std::min(n - 1, std::size_t(std::ceil(0.95 * double(n))) - 1);
+    std::nth_element(sorted_.begin(), sorted_.begin() + long(rank), sorted_.end());
+    r.p95 = double(sorted_[rank]);
+    r.max = double(*std::max_element(sorted_.begin() + long(rank), sorted_.end()));
+    // NaN never compares, so look for it explicitly.
+    for (std::size_t i = 0; i < n && std::isfinite(r.max); ++i)
+      if (!std::isfinite(resid_[i])) r.max = std::numeric_limits<double>::quiet_NaN();
+    return r;
+  }
+
+  void relax(Real f) {
+    const std::size_t n = d_.size();
+    const Real g = Real(1) - f;
+#pragma omp parallel for schedule(static)
+    for (std::size_t i = 0; i < n; ++i) {
+      for (int k = 0; k < Dim; ++k) a_[k][i] = f * a_[k][i] + g * a_star_[k][i];
+      d_[i] = f * d_[i] + g * d_star_[i];
+    }
+  }
+
+  // r_n+1 = r_n + dt u_mid, u_n+1 = u_n + dt a, rho_n+1 = rho_n + dt d with the final rates.
+  void commit(State<Real, Dim>& s, double dt_d) {
+    const Real dt = Real(dt_d), half = Real(0.5) * dt;
+    const std::size_t n = s.n;
+#pragma omp parallel for schedule(static)
+    for (std::size_t i = 0; i < n; ++i) {
+      for (int k = 0; k < Dim; ++k) {
+        const Real um = s.u[k][i] + half * a_[k][i];
+        s.x[k][i] += dt * um;
+        s.u[k][i] += dt * a_[k][i];
+      }
+      s.rho[i] += dt * d_[i];
+    }
+  }
+
+  LinearEos<Real> eos_;
+  IntegratorSettings cfg_;
+  Neighbourhood<Real, Dim> nb_;
+  Vectors<Real, Dim> a_, a_star_, x_mid_, u_mid_;
+  AlignedVector<Real> d_, d_star_, rho_mid_, p_mid_, vol_, resid_;
+  std::vector<Real> sorted_;
+  RateWork<Real, Dim> work_;
+};
+
+}  // namespace impsph
