@@ -16,6 +16,7 @@ option(IMPSPH_BUILD_TESTS "Build the test suite" ON)
 option(IMPSPH_BUILD_BENCHMARKS "Build the Google Benchmark suite" ON)
 set(IMPSPH_SANITIZE "" CACHE STRING "Sanitizers to build with, e.g. address,undefined")
 
+include(GNUInstallDirs)  # before any target uses CMAKE_INSTALL_* (a first configure has no cache)
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(impsphXsimd)
 find_package(OpenMP REQUIRED COMPONENTS CXX)
@@ -43,8 +44,7 @@ endif()
 
 # Package export: find_package(impsph) + impsph::kernels from an install prefix.
 include(CMakePackageConfigHelpers)
-include(GNUInstallDirs)
-install(EXPORT impsphTargets NAMESPACE impsph:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/impsph)
+install(EXPORT impsphTargets NAMESPACE impsph:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/impsph COMPONENT kernels)
 configure_package_config_file(cmake/impsphConfig.cmake.in
   ${CMAKE_CURRENT_BINARY_DIR}/impsphConfig.cmake
   INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/impsph)
@@ -53,4 +53,4 @@ write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/impsphConfigVersion
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/impsphConfig.cmake
               cmake/impsphXsimd.cmake
               ${CMAKE_CURRENT_BINARY_DIR}/impsphConfigVersion.cmake
-        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/impsph)
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/impsph COMPONENT kernels)

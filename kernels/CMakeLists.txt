@@ -26,8 +26,7 @@ target_include_directories(kernels PUBLIC
 target_link_libraries(kernels PUBLIC xsimd OpenMP::OpenMP_CXX)
 target_compile_features(kernels PUBLIC cxx_std_17)
 
-include(GNUInstallDirs)
 install(TARGETS kernels EXPORT impsphTargets
-  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
-  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
-install(DIRECTORY include/impsph DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} COMPONENT kernels
+  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR} COMPONENT kernels)
+install(DIRECTORY include/impsph DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} COMPONENT kernels)
