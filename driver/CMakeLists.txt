@@ -2,6 +2,7 @@
 find_package(fmt REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 
 add_library(impsph_driver STATIC
   src/config.cpp
@@ -9,8 +10,8 @@ add_library(impsph_driver STATIC
   src/output.cpp
   src/simulation.cpp)
 target_include_directories(impsph_driver PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(impsph_driver PUBLIC impsph::kernels fmt::fmt nlohmann_json::nlohmann_json)
+target_link_libraries(impsph_driver PUBLIC impsph::kernels fmt::fmt nlohmann_json::nlohmann_json Eigen3::Eigen)
 
 add_executable(impsph src/main.cpp)
 target_link_libraries(impsph PRIVATE impsph_driver CLI11::CLI11)
-install(TARGETS impsph RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(TARGETS impsph RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT driver)

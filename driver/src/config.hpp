@@ -35,8 +35,8 @@ struct RunConfig {
   double tol_max = -1;   // on the largest per-particle residual (-1: 100 tol)
   double tol_power = std::numeric_limits<double>::infinity();  // on the power residual (inf: off)
   int max_iters = 50;
-  int anderson_depth = 5;
-  double anderson_damping = 1.0;
+  int anderson_depth = 20;
+  double anderson_damping = 0.5;
 
   // Neighbour search.
   double skin = 0.25;  // in units of h

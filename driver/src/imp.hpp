@@ -3,7 +3,8 @@
 //
 // Unknowns: the mid-point rates a = du/dt and d = drho/dt. Each iteration builds the mid state
 // from the current guess, evaluates the SPH rates there (one sweep) and updates the guess by
-// relaxation. A converged step's last update takes the unrelaxed rates.
+// relaxation or Anderson mixing. A converged step's last update takes the unrelaxed rates.
+// The solver only changes how the fixed point is found; the mid-point rules are the same.
 //
 // Residual of particle i, dimensionless in the acoustic energy norm (velocity in units of c0,
 // density relative to rho0, both as changes over the step):
@@ -16,6 +17,7 @@
 #include <limits>
 #include <string>
 
+#include "anderson.hpp"
 #include "integrator.hpp"
 #include "midpoint.hpp"
 
@@ -38,6 +40,8 @@ class ImpIntegrator final : public Integrator<Real, Dim> {
     for (auto* f : fields_of(s)) nb_.register_field(*f);
     work_.register_with(nb_);
     nb_.register_ids(s.id);
+    if (cfg.solver == Solver::anderson)
+      anderson_ = std::make_unique<Anderson<Real, Dim>>(n, cfg.anderson_depth, cfg.anderson_damping, nb_);
   }
 
   std::vector<AlignedVector<Real>*> carried_fields() override {
@@ -53,22 +57,25 @@ class ImpIntegrator final : public Integrator<Real, Dim> {
     const long sweeps0 = nb_.sweeps(), sorts0 = nb_.sorts();
     double f = cfg_.alpha;
     double prev = std::numeric_limits<double>::infinity();
+    if (anderson_) anderson_->reset();
+    const AndersonStats before = anderson_ ? anderson_->stats() : AndersonStats{};
     for (int it = 0; it < cfg_.max_iters; ++it) {
       build_mid_state(s, dt, it);
       auto& xs = cfg_.positions == MidPositions::mid ? x_mid_ : s.x;
       nb_.prepare(xs);
-      rep.powers = pressure_rates(nb_, xs, u_mid_, rho_mid_, vol_, p_mid_, work_, a_star_, d_star_);
+      const Powers powers = pressure_rates(nb_, xs, u_mid_, rho_mid_, vol_, p_mid_, work_, a_star_, d_star_);
       const ResidualStats r = residuals(s, dt);
       rep.iters = it + 1;
-      rep.residual = r.p95;
-      rep.residual_max = r.max;
-      rep.residual_power = r.power;
       if (this->on_iteration) this->on_iteration(it, r.p95);
       // A residual this large means the iterate is no longer a state of the fluid (velocity
       // errors a million times c0): stop instead of iterating on garbage.
       if (!std::isfinite(r.p95) || !std::isfinite(r.max) || r.max > 1e6)
         throw Diverged("fixed-point iteration " + std::to_string(it) + " diverged (largest residual " +
                        std::to_string(r.max) + ")");
+      rep.powers = powers;
+      rep.residual = r.p95;
+      rep.residual_max = r.max;
+      rep.residual_power = r.power;
       rep.converged = r.p95 <= cfg_.tol && r.max <= cfg_.tol_max && r.power <= cfg_.tol_power;
       if (rep.converged) {
         // Converged: the last update is unrelaxed, the rates the mid state produced.
@@ -76,14 +83,27 @@ class ImpIntegrator final : public Integrator<Real, Dim> {
         std::swap(d_, d_star_);
         break;
       }
-      // Otherwise (also after the last allowed iteration) the relaxed update: where the map
-      // is stiff (|G'| ~ CFL), G(a) is further from the fixed point than the relaxed iterate.
-      if (cfg_.relax == Relaxation::automatic && it > 0 && r.p95 > cfg_.mindec * prev)
-        f = cfg_.inc + (1 - cfg_.inc) * f;
-      relax(Real(f));
+      // Otherwise (also after the last allowed iteration) the solver's update: where the map
+      // is stiff (|G'| ~ CFL), G(a) is further from the fixed point than the solver's iterate.
+      if (anderson_) {
+        const Real dtr = Real(dt);
+        anderson_->update(a_, d_, a_star_, d_star_, dt / double(eos_.c0), dt / double(eos_.rho0),
+                          [&](std::size_t i, Real di) { return Rule::defined(s.rho[i], s.rho[i] + dtr * di); });
+      } else {
+        if (cfg_.relax == Relaxation::automatic && it > 0 && r.p95 > cfg_.mindec * prev)
+          f = cfg_.inc + (1 - cfg_.inc) * f;
+        relax(Real(f));
+      }
       prev = r.p95;
     }
-    rep.relax_factor = f;
+    rep.relax_factor = anderson_ ? 0.0 : f;
+    // Unconverged Anderson: its next iterate is an extrapolation nobody evaluated; the best
+    // evaluated guess is the one with a known (smallest) residual.
+    if (anderson_ && !rep.converged) anderson_->restore_best(a_, d_, dt / double(eos_.c0), dt / double(eos_.rho0));
+    if (anderson_) {
+      rep.restarts = anderson_->stats().restarts - before.restarts;
+      rep.backtracks = anderson_->stats().backtracks - before.backtracks;
+    }
     commit(s, dt);
     rep.sweeps = nb_.sweeps() - sweeps0;
     rep.sorts = nb_.sorts() - sorts0;
@@ -185,6 +205,7 @@ class ImpIntegrator final : public Integrator<Real, Dim> {
   AlignedVector<Real> d_, d_star_, rho_mid_, p_mid_, vol_, resid_;
   std::vector<Real> sorted_;
   RateWork<Real, Dim> work_;
+  std::unique_ptr<Anderson<Real, Dim>> anderson_;
 };
 
 }  // namespace impsph

@@ -22,6 +22,8 @@ struct StepReport {
   double relax_factor = 0;   // relaxation factor at the end of the step
   Powers powers;             // the step's powers (at the converged mid point, or the stage mean)
   long sorts = 0;            // neighbour-list sorts in this step
+  long restarts = 0;         // Anderson: history restarts after residual growth
+  long backtracks = 0;       // Anderson: halvings to keep the mid state defined
 };
 
 template <class Real, int Dim>

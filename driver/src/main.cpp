@@ -55,7 +55,8 @@ int main(int argc, char** argv) {
              "time integrator");
   add_choice(*integ, "--positions", c.positions, {{"mid", MidPositions::mid}, {"start", MidPositions::start}},
              "IMP: positions at the mid point or held at the step start");
-  add_choice(*integ, "--solver", c.solver, {{"relax", Solver::relax}}, "IMP fixed-point solver");
+  add_choice(*integ, "--solver", c.solver, {{"relax", Solver::relax}, {"anderson", Solver::anderson}},
+             "IMP fixed-point solver");
   add_choice(*integ, "--relax", c.relax, {{"fixed", Relaxation::fixed}, {"auto", Relaxation::automatic}},
              "relaxation rule");
   integ->add_option("--alpha", c.alpha, "relaxation factor (auto: its starting value)");
@@ -65,6 +66,8 @@ int main(int argc, char** argv) {
   integ->add_option("--tol-max", c.tol_max, "tolerance on the largest per-particle residual (default 100 tol)");
   integ->add_option("--tol-power", c.tol_power, "tolerance on the power residual (default inf: off)");
   integ->add_option("--max-iters", c.max_iters, "fixed-point iterations per step at most");
+  integ->add_option("--anderson-depth", c.anderson_depth, "Anderson: differences kept (m)");
+  integ->add_option("--anderson-damping", c.anderson_damping, "Anderson: damping beta in (0, 1]");
 
   auto* nb = run->add_option_group("neighbours", "neighbour search");
   nb->add_option("--skin", c.skin, "search skin in units of h");

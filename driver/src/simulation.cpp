@@ -120,7 +120,7 @@ int run_typed(const RunConfig& cfg) {
   auto integrator = make_integrator<Real, Dim>(s, scene.eos, integrator_settings(cfg, scene.h, escale));
 
   CsvTable energy("step,t,t_c0,dt,Ek,Ec,E,Ek_int,Ec_int,E_int,Pk,Pc,iters,residual");
-  CsvTable solver("step,iters,sweeps,residual,residual_max,residual_power,converged,relax_factor,sorts");
+  CsvTable solver("step,iters,sweeps,residual,residual_max,residual_power,converged,relax_factor,sorts,restarts,backtracks");
   CsvTable residual_log("step,iter,residual");
   std::vector<PvdEntry> pvd;
   if (cfg.log_residuals)
@@ -149,6 +149,7 @@ int run_typed(const RunConfig& cfg) {
   double worst_residual = 0, max_state_vs_int = 0, max_momentum = 0;
   Energies<Real, Dim> e_last = e0;
   std::string status = "ok", message;
+  std::vector<std::string> warnings;
   int code = exit_code::ok;
 
   const long steps_to_end = std::max(1L, long(std::ceil(scene.t_end / scene.dt - 1e-9)));
@@ -170,6 +171,7 @@ int run_typed(const RunConfig& cfg) {
                         {"max_state_vs_int", max_state_vs_int},
                         {"status", status},
                         {"message", message},
+                        {"warnings", warnings},
                         {"exit_code", code},
                         {"E0", E0},
                         {"t_c0", s.t * scene.c0},
@@ -199,12 +201,14 @@ int run_typed(const RunConfig& cfg) {
     const double dt = std::min(scene.dt, scene.t_end - s.t);
     StepReport rep;
     std::string failure;
+    bool stepped = false;  // the step itself finished: only the end-of-step check can have failed
     try {
       rep = integrator->step(s, dt > 0 ? dt : scene.dt);
+      stepped = true;
       check_physical<Real, Dim>(s.x, s.u, s.rho, "end of step");
     } catch (const Diverged& e) {
       failure = e.what();
-      if (!rep.converged)
+      if (stepped && is_imp(cfg.scheme) && !rep.converged)
         failure += fmt::format(" after a fixed point that did not converge (residual {:.3g} after {} iterations)",
                                rep.residual, rep.iters);
     } catch (const std::domain_error& e) {  // the neighbour search met a state that flew apart
@@ -223,9 +227,9 @@ int run_typed(const RunConfig& cfg) {
     s.ec_int += step_dt * rep.powers.compression;
     e_last = state_energies<Real, Dim>(s.u, s.rho, s.m, scene.eos);
     energy_row(step_dt, e_last, rep.powers, rep.iters, rep.residual);
-    solver.add_row(fmt::format("{},{},{},{:.9e},{:.9e},{:.9e},{},{:.17g},{}", s.step, rep.iters, rep.sweeps,
+    solver.add_row(fmt::format("{},{},{},{:.9e},{:.9e},{:.9e},{},{:.17g},{},{},{}", s.step, rep.iters, rep.sweeps,
                                rep.residual, rep.residual_max, rep.residual_power, rep.converged ? 1 : 0,
-                               rep.relax_factor, rep.sorts));
+                               rep.relax_factor, rep.sorts, rep.restarts, rep.backtracks));
     sweeps += rep.sweeps;
     sorts += rep.sorts;
     iters_total += rep.iters;
@@ -257,7 +261,17 @@ int run_typed(const RunConfig& cfg) {
   }
   std::signal(SIGINT, old_int);
   std::signal(SIGTERM, old_term);
+  // A run can stay finite and still be garbage: say so when the state energy moved by more
+  // than 10 % (an explicit scheme beyond its stability limit, or an unconverged IMP).
+  const double final_drift = (e_last.total() - E0) / escale;
+  if (code == exit_code::ok && std::fabs(final_drift) > 0.1) {
+    warnings.push_back(fmt::format("the state energy changed by {:+.1f} % over the run", 100 * final_drift));
+  }
+  if (unconverged > 0)
+    warnings.push_back(fmt::format("{} of {} steps ended with an unconverged fixed point", unconverged, s.step));
   save();
+  for (const auto& w : warnings)
+    if (!cfg.quiet || std::fabs(final_drift) > 0.1) std::fprintf(stderr, "impsph: warning: %s\n", w.c_str());
   if (!message.empty()) std::fprintf(stderr, "impsph: %s\n", message.c_str());
   if (!cfg.quiet && code == exit_code::ok)
     std::fprintf(stderr, "impsph: %s, %zu particles, %ld steps, %ld sweeps, state drift %+.3e, %.2f s\n",
