@@ -13,9 +13,11 @@ add_test(NAME InstalledPackage.ConsumerBuildsAndRuns
           -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer_work -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.cmake)
 
 if(TARGET impsph_driver)
-  add_executable(driver_tests test_eos.cpp test_integrators.cpp test_cli.cpp)
+  add_executable(driver_tests test_eos.cpp test_integrators.cpp test_anderson.cpp test_cli.cpp)
   target_link_libraries(driver_tests PRIVATE impsph_driver GTest::gtest GTest::gtest_main)
   target_compile_definitions(driver_tests PRIVATE IMPSPH_EXE="$<TARGET_FILE:impsph>")
   add_dependencies(driver_tests impsph)
   gtest_discover_tests(driver_tests DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "${IMPSPH_TEST_ENV}")
 endif()
+
+add_subdirectory(tools)

@@ -1,15 +1,21 @@
 #!/usr/bin/python3
 """impsph studies: run the driver and chart the results.
 
-  study.py impact    --out DIR [--full]   the paper's Fig. 1 and Fig. 2 (old vs new IMP, CFL 10)
+  study.py impact    --out DIR [--full]              the paper's Fig. 1 and Fig. 2 (old vs new IMP, CFL 10)
+  study.py accuracy  --out DIR [--full] [--jobs N]   accuracy against cost of every scheme (CFL, tol, caps)
+  study.py stability --out DIR [--full] [--jobs N]   scheme x CFL stability map through t c0 = 3
+
+Runs go to DIR/runs/NAME (one driver output directory each), one thread each, N at a time.
+The IMP line "imp-geometric + anderson" is added when the impsph binary offers --solver anderson.
 """
 import argparse
 import os
 import sys
+import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-from impsph_tools import impact, runs  # noqa: E402
+from impsph_tools import accuracy, batch, impact, runs, stability  # noqa: E402
 
 
 def matplotlib_pyplot():
@@ -34,6 +40,87 @@ def cmd_impact(a):
     return 0 if all(code == 0 for _, code, _ in results.values()) else 3
 
 
+def study_lines(a, start_positions=False):
+    new_imp = "imp-geometric" in a.schemes
+    return batch.study_lines(a.schemes, new_imp and batch.has_anderson(a.impsph), new_imp and start_positions)
+
+
+def cmd_accuracy(a):
+    os.makedirs(a.out, exist_ok=True)
+    nx = a.nx or (120 if a.full else 60)
+    lines = study_lines(a, a.start_positions)
+    t0 = time.monotonic()
+    specs = accuracy.plan(lines, a.cfls, a.tols, a.tol_cfls, a.iter_caps, a.cap_cfl, a.reference_cfl)
+    results = batch.run_all(a.impsph, os.path.join(a.out, "runs"), specs, a.jobs, nx, a.t_end,
+                            vtk_every=accuracy.ONLY_LAST_SNAPSHOT)
+    rows = accuracy.measure(results, a.t_end)
+    csv_path = os.path.join(a.out, "accuracy.csv")
+    batch.write_rows(csv_path, accuracy.CSV_HEADER, rows)
+    files = [csv_path, *accuracy.plot(rows, lines, a.out, matplotlib_pyplot(), nx, a.t_end)]
+    header = (f"# Accuracy against cost: 2D normal impact, nx = {nx}, to t c0 = {a.t_end:g}\n\n"
+              f"{len(specs)} runs in {time.monotonic() - t0:.0f} s with {a.jobs} job(s). "
+              f"Reference: rk4 at CFL {a.reference_cfl:g}.")
+    files.append(write_report(os.path.join(a.out, "accuracy.md"), accuracy.report(rows, lines, header)))
+    for f in files:
+        print("wrote", f)
+    return 0
+
+
+def cmd_stability(a):
+    os.makedirs(a.out, exist_ok=True)
+    nx = a.nx or (100 if a.full else 60)
+    lines = study_lines(a, a.start_positions)
+    t0 = time.monotonic()
+    specs = stability.plan(lines, a.cfls, a.tol)
+    results = batch.run_all(a.impsph, os.path.join(a.out, "runs"), specs, a.jobs, nx, a.t_end)
+    rows = stability.measure(results)
+    csv_path = os.path.join(a.out, "stability.csv")
+    batch.write_rows(csv_path, stability.CSV_HEADER, rows)
+    files = [csv_path, stability.plot(rows, a.out, matplotlib_pyplot(), nx, a.t_end)]
+    header = (f"# Stability map: 2D normal impact, nx = {nx}, through t c0 = {a.t_end:g}\n\n"
+              f"{len(specs)} runs in {time.monotonic() - t0:.0f} s with {a.jobs} job(s).")
+    files.append(write_report(os.path.join(a.out, "stability.md"), stability.report(rows, header)))
+    for f in files:
+        print("wrote", f)
+    return 0
+
+
+def write_report(path, text):
+    with open(path, "w") as f:
+        f.write(text)
+    print(text)
+    return path
+
+
+def float_list(text):
+    return [float(v) for v in text.split(",") if v]
+
+
+def int_list(text):
+    return [int(v) for v in text.split(",") if v]
+
+
+def scheme_list(text):
+    names = [v for v in text.split(",") if v]
+    unknown = [n for n in names if n not in batch.ALL_SCHEMES]
+    if unknown:
+        known = ", ".join(batch.ALL_SCHEMES)
+        raise argparse.ArgumentTypeError(f"unknown scheme(s) {', '.join(unknown)} (known: {known})")
+    return names
+
+
+def add_batch_options(s, cfls, t_end):
+    s.add_argument("--out", required=True)
+    s.add_argument("--full", action="store_true", help="larger resolution")
+    s.add_argument("--jobs", type=int, default=1, help="runs at a time, one thread each (default 1)")
+    s.add_argument("--nx", type=int, default=0, help="override the resolution")
+    s.add_argument("--t-end", type=float, default=t_end, help=f"end time in t c0 (default {t_end:g})")
+    s.add_argument("--cfls", type=float_list, default=cfls, help="comma-separated CFL values")
+    s.add_argument("--schemes", type=scheme_list, default=list(batch.ALL_SCHEMES), help="comma-separated schemes")
+    s.add_argument("--start-positions", action=argparse.BooleanOptionalAction, default=True,
+                   help="add the new IMP with positions held at the step start (default: yes)")
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--impsph", default=runs.default_binary(), help="the impsph binary")
@@ -48,6 +135,21 @@ def main(argv=None):
     s.add_argument("--mach", type=float, default=0.1)
     s.add_argument("--hdx", type=float, default=2.0)
     s.set_defaults(func=cmd_impact)
+
+    s = sub.add_parser("accuracy", help="accuracy against cost of every scheme")
+    add_batch_options(s, [0.1, 0.2, 0.5, 1, 2, 5, 10], t_end=1.0)
+    s.add_argument("--tols", type=float_list, default=[1e-4, 1e-6, 1e-8, 1e-10], help="IMP tolerance sweep")
+    s.add_argument("--tol-cfls", type=float_list, default=[0.2, 1.0], help="CFLs of the tolerance sweep")
+    s.add_argument("--iter-caps", type=int_list, default=[50, 100, 200, 400, 800, 1600],
+                   help="IMP iteration-cap sweep")
+    s.add_argument("--cap-cfl", type=float, default=5.0, help="CFL of the iteration-cap sweep")
+    s.add_argument("--reference-cfl", type=float, default=0.05, help="CFL of the rk4 reference run")
+    s.set_defaults(func=cmd_accuracy)
+
+    s = sub.add_parser("stability", help="scheme x CFL stability map")
+    add_batch_options(s, [0.25, 0.5, 1, 2, 5, 10, 20], t_end=3.0)
+    s.add_argument("--tol", type=float, default=1e-8, help="IMP tolerance")
+    s.set_defaults(func=cmd_stability)
     a = p.parse_args(argv)
     if not os.path.exists(a.impsph):
         p.error(f"impsph binary not found at {a.impsph} (build first, or pass --impsph)")

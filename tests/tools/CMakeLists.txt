@@ -1,0 +1,8 @@
+# Tests of the Python study and benchmark tools (tools/), on tiny inputs.
+add_test(NAME Tools.StudyUnits COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_study_units.py)
+
+if(TARGET impsph)
+  add_test(NAME Tools.Studies COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_studies.py)
+  set_tests_properties(Tools.Studies PROPERTIES ENVIRONMENT "IMPSPH=$<TARGET_FILE:impsph>;OMP_WAIT_POLICY=PASSIVE"
+                       TIMEOUT 120)
+endif()

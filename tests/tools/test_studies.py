@@ -1,0 +1,91 @@
+#!/usr/bin/python3
+"""End-to-end tests of `study.py accuracy` and `study.py stability` on tiny inputs (tools, not physics).
+
+The impsph binary comes from the IMPSPH environment variable.
+"""
+import csv
+import math
+import os
+import subprocess
+import sys
+import tempfile
+import unittest
+
+TOOLS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "tools")
+sys.path.insert(0, TOOLS)
+
+from impsph_tools import accuracy, batch, stability  # noqa: E402
+
+BINARY = os.environ.get("IMPSPH", "")
+TINY = ["--nx", "8", "--t-end", "0.5", "--schemes", "rk4,imp-geometric", "--cfls", "0.5,8"]
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+
+def study(*args):
+    proc = subprocess.run([sys.executable, os.path.join(TOOLS, "study.py"), "--impsph", BINARY, *args],
+                          stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    if proc.returncode != 0:
+        raise AssertionError(f"study.py {' '.join(args)} failed ({proc.returncode}):\n{proc.stdout}")
+    return proc.stdout
+
+
+def read_rows(path):
+    with open(path, newline="") as f:
+        reader = csv.DictReader(f)
+        return reader.fieldnames, list(reader)
+
+
+@unittest.skipUnless(BINARY and os.path.exists(BINARY), "set IMPSPH to the impsph binary")
+class Studies(unittest.TestCase):
+    def setUp(self):
+        self.tmp = tempfile.TemporaryDirectory()
+        self.out = self.tmp.name
+
+    def tearDown(self):
+        self.tmp.cleanup()
+
+    def assert_png(self, name):
+        with open(os.path.join(self.out, name), "rb") as f:
+            self.assertEqual(f.read(8), PNG_MAGIC, name)
+
+    def test_stability_writes_the_map(self):
+        study("stability", "--out", self.out, "--jobs", "2", *TINY)
+        header, rows = read_rows(os.path.join(self.out, "stability.csv"))
+        self.assertEqual(header, stability.CSV_HEADER)
+        lines = 3 + batch.has_anderson(BINARY)  # rk4, imp-geometric, its start-positions variant (+ anderson)
+        self.assertEqual(len(rows), lines * 2)
+        self.assertTrue(all(r["status"] in ("ok", "diverged") for r in rows))
+        rk4 = {float(r["cfl"]): r for r in rows if r["scheme"] == "rk4"}
+        self.assertEqual(float(rk4[0.5]["t_c0_end"]), 0.5)
+        self.assert_png("stability.png")
+        self.assertTrue(os.path.exists(os.path.join(self.out, "stability.md")))
+
+    def test_accuracy_writes_the_table_and_charts(self):
+        study("accuracy", "--out", self.out, "--tols", "1e-4", "--tol-cfls", "1", "--iter-caps", "10",
+              "--reference-cfl", "0.25",
+              *TINY)
+        header, rows = read_rows(os.path.join(self.out, "accuracy.csv"))
+        self.assertEqual(header, accuracy.CSV_HEADER)
+        imp_rows = 2 + 1 + 1  # CFL sweep, tolerance sweep, cap sweep
+        self.assertEqual(len(rows), 2 + imp_rows * (1 + batch.has_anderson(BINARY)))
+        for r in rows:
+            finite = all(math.isfinite(float(r[k])) for k in ("velocity_l2", "density_l2"))
+            self.assertEqual(finite, r["status"] == "ok", r)
+        for name in ("accuracy_energy.png", "accuracy_fields.png"):
+            self.assert_png(name)
+
+    def test_vtp_reader_matches_the_run(self):
+        for precision, dtype in (("double", "float64"), ("float", "float32")):
+            d = os.path.join(self.out, precision)
+            subprocess.run([BINARY, "run", "normal-impact", "--nx", "6", "--steps", "2", "--vtk-every", "2",
+                            "--precision", precision, "--quiet", "--out", d], check=True)
+            a = accuracy.read_vtp(os.path.join(d, "vtk", "particles_000002.vtp"))
+            self.assertEqual(a["velocity"].shape, (36, 3))
+            self.assertEqual(a["Points"].shape, (36, 3))
+            self.assertEqual(a["density"].dtype.name, dtype)
+            self.assertEqual(list(a["id"]), list(range(36)))
+            self.assertTrue(all(abs(v) < 2 for v in a["velocity"][:, 1]))
+
+
+if __name__ == "__main__":
+    unittest.main()

@@ -1,0 +1,89 @@
+#!/usr/bin/python3
+"""Unit tests of the study tools that need no impsph binary: planning, the relaxation rule, Pareto fronts."""
+import os
+import stat
+import sys
+import tempfile
+import unittest
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "tools"))
+
+from impsph_tools import accuracy, batch, stability  # noqa: E402
+
+
+class RelaxationRule(unittest.TestCase):
+    def test_paper_setting_at_cfl_10(self):
+        alpha, cap = batch.relaxation(10)
+        self.assertAlmostEqual(alpha, 0.993, places=3)
+        self.assertEqual(cap, 1600)
+
+    def test_small_cfl_gets_the_minimum_cap_and_little_relaxation(self):
+        alpha, cap = batch.relaxation(0.25)
+        self.assertEqual(cap, batch.MIN_ITERS)
+        self.assertLess(alpha, 0.1)
+
+    def test_alpha_grows_with_cfl(self):
+        alphas = [batch.relaxation(c)[0] for c in (0.5, 1, 2, 5, 10, 20)]
+        self.assertEqual(alphas, sorted(alphas))
+
+
+class Planning(unittest.TestCase):
+    def test_stability_plan_covers_every_line_and_cfl(self):
+        lines = batch.study_lines(["rk4", "imp-geometric"], anderson=True, start_positions=True)
+        self.assertEqual(lines, [batch.Line("rk4"), batch.Line("imp-geometric", "relax"), batch.ANDERSON,
+                                 batch.START_POSITIONS])
+        specs = stability.plan(lines, [0.5, 5], 1e-8)
+        self.assertEqual(len(specs), 4 * 2)
+        self.assertEqual(len({s.name for s in specs}), len(specs))
+
+    def test_accuracy_plan_has_reference_and_imp_sweeps(self):
+        lines = batch.study_lines(["rk4", "imp-geometric"], anderson=False)
+        specs = accuracy.plan(lines, [0.5, 2], [1e-4, 1e-6], [0.2, 1.0], [10, 20, 40], 5.0, 0.05)
+        self.assertEqual(specs[0].name, accuracy.REFERENCE)
+        series = [s.series for s in specs if s.line.scheme == "imp-geometric"]
+        self.assertEqual((series.count("cfl"), series.count("tol"), series.count("iters")), (2, 4, 3))
+        self.assertEqual(len({s.name for s in specs}), len(specs))
+
+    def test_driver_arguments_per_solver(self):
+        relax = batch.imp_run("a", batch.Line("imp-geometric", "relax"), 2.0, 1e-6)
+        args = [str(a) for a in batch.driver_args(relax, 20, 1.0)]
+        self.assertIn("--alpha", args)
+        self.assertEqual(args[args.index("--max-iters") + 1], str(relax.max_iters))
+        anderson = batch.imp_run("b", batch.ANDERSON, 2.0, 1e-6)
+        args = [str(a) for a in batch.driver_args(anderson, 20, 1.0, vtk_every=7)]
+        self.assertEqual(args[args.index("--solver") + 1], "anderson")
+        self.assertNotIn("--alpha", args)
+        self.assertEqual(args[args.index("--vtk-every") + 1], "7")
+        start = batch.Run("c", batch.START_POSITIONS, 1.0, tol=1e-8, max_iters=50, alpha=0.5)
+        args = [str(a) for a in batch.driver_args(start, 20, 1.0)]
+        self.assertEqual(args[args.index("--positions") + 1], "start")
+        explicit = [str(a) for a in batch.driver_args(batch.Run("d", batch.Line("rk4"), 1.0), 20, 1.0)]
+        self.assertNotIn("--tol", explicit)
+
+
+class AndersonDetection(unittest.TestCase):
+    def fake_binary(self, directory, help_text):
+        path = os.path.join(directory, "impsph")
+        with open(path, "w") as f:
+            f.write(f"#!/bin/sh\ncat <<'END'\n{help_text}\nEND\n")
+        os.chmod(path, os.stat(path).st_mode | stat.S_IXUSR)
+        return path
+
+    def test_detects_the_solver_from_the_help(self):
+        with tempfile.TemporaryDirectory() as d:
+            self.assertTrue(batch.has_anderson(self.fake_binary(d, "--solver {relax|anderson}\n--anderson-depth M")))
+        with tempfile.TemporaryDirectory() as d:
+            self.assertFalse(batch.has_anderson(self.fake_binary(d, "--solver {relax}")))
+
+
+class ParetoFront(unittest.TestCase):
+    def test_keeps_only_points_no_cheaper_point_beats(self):
+        points = [(10, 1.0), (20, 2.0), (30, 0.1), (5, 3.0), (40, 0.1), (50, 0.01)]
+        self.assertEqual(accuracy.pareto_front(points), [(5, 3.0), (10, 1.0), (30, 0.1), (50, 0.01)])
+
+    def test_empty(self):
+        self.assertEqual(accuracy.pareto_front([]), [])
+
+
+if __name__ == "__main__":
+    unittest.main()

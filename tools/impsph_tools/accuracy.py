@@ -1,0 +1,230 @@
+"""Accuracy against cost on the 2D normal impact, for every scheme over CFL, tolerance and iteration caps.
+
+Accuracy of a run:
+  energy_error  max over the run of |E - E0| / E0, E the state energy (energy.csv),
+  velocity_l2   ||u - u_ref|| / ||u_ref||,
+  density_l2    ||rho - rho_ref|| / ||rho_ref - rho0||,
+both at t c0 = t_end, particle by particle (Lagrangian: particle id against particle id; the
+positions differ between runs) against a reference run at a much smaller time step (rk4).
+Cost: rate-operator sweeps and wall time (summary.json).
+"""
+import math
+import os
+import re
+
+import numpy as np
+
+from . import batch, runs
+
+CSV_HEADER = ["scheme", "solver", "cfl", "tol", "max_iters", "status", "steps", "sweeps", "wall_s", "energy_error",
+              "velocity_l2", "density_l2", "series", "alpha", "unconverged_steps"]
+REFERENCE = "reference"
+ONLY_LAST_SNAPSHOT = 1 << 30  # --vtk-every: snapshots at step 0 and at the last step only
+RHO0 = 1.0
+CAP_SERIES_TOL = 1e-20  # below rounding: in the cap sweep the cap ends every step
+
+COLOURS = {batch.Line("imp-geometric", "relax"): "tab:blue", batch.Line("imp-arithmetic", "relax"): "tab:red",
+           batch.ANDERSON: "tab:cyan", batch.START_POSITIONS: "tab:brown", batch.ANDERSON_START: "tab:olive", batch.Line("symplectic"): "tab:green",
+           batch.Line("heun"): "tab:orange", batch.Line("rk4"): "tab:purple"}
+LINESTYLES = {batch.Line("imp-arithmetic", "relax"): "--", batch.Line("heun"): "--"}
+SERIES_MARKERS = {"cfl": ("o", "CFL sweep"), "tol": ("s", "tolerance sweep"), "iters": ("^", "iteration-cap sweep")}
+COST_LABELS = {"sweeps": "cost: rate-operator sweeps", "wall_s": "cost: wall time [s] (one thread per run)"}
+
+
+def plan(lines, cfls, tols, tol_cfls, caps, cap_cfl, reference_cfl, cfl_tol=1e-8):
+    """The runs: the rk4 reference, every line at every CFL, and for the IMP lines the tolerance and cap sweeps.
+
+    CFL sweep: tolerance cfl_tol, the relaxation rule's alpha and cap (batch.relaxation).
+    Tolerance sweep at each of tol_cfls: ten times the rule's cap, so the tolerance ends the steps.
+    Cap sweep at cap_cfl: a tolerance no cap reaches, so the cap ends the steps.
+    """
+    specs = [batch.Run(name=REFERENCE, line=batch.Line("rk4"), cfl=reference_cfl, series=REFERENCE)]
+    for line in lines:
+        if not line.solver:
+            specs += [batch.Run(name=batch.run_name(line, c), line=line, cfl=c) for c in cfls]
+            continue
+        specs += [batch.imp_run(batch.run_name(line, c, cfl_tol), line, c, cfl_tol) for c in cfls]
+        for c in tol_cfls:
+            cap = 10 * batch.relaxation(c)[1]
+            specs += [batch.imp_run(batch.run_name(line, c, t, cap), line, c, t, cap, series="tol") for t in tols]
+        specs += [batch.imp_run(batch.run_name(line, cap_cfl, CAP_SERIES_TOL, n), line, cap_cfl, CAP_SERIES_TOL, n,
+                                series="iters") for n in caps]
+    return specs
+
+
+def read_vtp(path):
+    """The appended-raw arrays of an impsph .vtp (header_type UInt64) by name, as numpy arrays."""
+    with open(path, "rb") as f:
+        data = f.read()
+    marker = data.index(b'<AppendedData encoding="raw">')
+    start = data.index(b"_", marker) + 1
+    header = data[:marker].decode()
+    if 'header_type="UInt64"' not in header:
+        raise ValueError(f"{path}: expected header_type UInt64")
+    order = "<" if 'byte_order="LittleEndian"' in header else ">"
+    types = {"Float32": "f4", "Float64": "f8", "UInt32": "u4", "Int64": "i8", "UInt64": "u8"}
+    arrays = {}
+    for tag in re.findall(r"<DataArray ([^>]*)/>", header):
+        a = dict(re.findall(r'(\w+)="([^"]*)"', tag))
+        offset = start + int(a["offset"])
+        nbytes = int(np.frombuffer(data, order + "u8", 1, offset)[0])
+        dtype = np.dtype(order + types[a["type"]])
+        values = np.frombuffer(data, dtype, nbytes // dtype.itemsize, offset + 8)
+        comps = int(a.get("NumberOfComponents", 1))
+        arrays[a["Name"]] = values.reshape(-1, comps) if comps > 1 else values
+    return arrays
+
+
+def final_fields(result, t_end):
+    """Velocity and density by particle id at t c0 = t_end, or None when the run did not get there."""
+    s = result.summary
+    if s["status"] != "ok" or not math.isclose(s["t_c0"], t_end, rel_tol=1e-9):
+        return None
+    with open(os.path.join(result.directory, "particles.pvd")) as f:
+        last = re.findall(r'file="([^"]+)"', f.read())[-1]
+    if last != f"vtk/particles_{s['steps']:06d}.vtp":
+        return None
+    a = read_vtp(os.path.join(result.directory, last))
+    order = np.argsort(a["id"], kind="stable")
+    return {"velocity": a["velocity"][order].astype(float), "density": a["density"][order].astype(float)}
+
+
+def energy_error(result):
+    e = runs.read_csv(os.path.join(result.directory, "energy.csv"))["E"]
+    return max(abs(v - e[0]) for v in e) / e[0]
+
+
+def field_errors(fields, ref):
+    """Relative L2 errors (velocity, density) of one run's fields against the reference's, id by id."""
+    if fields is None:
+        return math.nan, math.nan
+    du = np.linalg.norm(fields["velocity"] - ref["velocity"]) / np.linalg.norm(ref["velocity"])
+    drho = np.linalg.norm(fields["density"] - ref["density"]) / np.linalg.norm(ref["density"] - RHO0)
+    return float(du), float(drho)
+
+
+def measure(results, t_end):
+    """One row (dict with CSV_HEADER keys) per non-reference run."""
+    ref_result = next(r for r in results if r.run.name == REFERENCE)
+    ref = final_fields(ref_result, t_end)
+    if ref is None:
+        raise RuntimeError(f"the reference run did not reach t c0 = {t_end}: {ref_result.summary['message']}")
+    rows = []
+    for r in results:
+        if r.run.name == REFERENCE:
+            continue
+        s = r.summary
+        vel, rho = field_errors(final_fields(r, t_end), ref)
+        rows.append({"line": r.run.line, "scheme": r.run.line.scheme, "solver": r.run.line.solver, "cfl": r.run.cfl,
+                     "tol": r.run.tol, "max_iters": r.run.max_iters, "status": s["status"], "steps": s["steps"],
+                     "sweeps": s["sweeps"], "wall_s": s["wall_s"], "energy_error": energy_error(r),
+                     "velocity_l2": vel, "density_l2": rho, "series": r.run.series, "alpha": r.run.alpha,
+                     "unconverged_steps": s["unconverged_steps"]})
+    return rows
+
+
+def pareto_front(points):
+    """The (cost, error) points no cheaper point beats, by increasing cost."""
+    front, best = [], math.inf
+    for cost, err in sorted(points):
+        if err < best:
+            front.append((cost, err))
+            best = err
+    return front
+
+
+def _usable(row, metric):
+    return row["status"] == "ok" and math.isfinite(row[metric]) and row[metric] > 0
+
+
+def _panel(ax, rows, lines, metric, cost):
+    for line in lines:
+        mine = [r for r in rows if r["line"] == line]
+        good = [r for r in mine if _usable(r, metric)]
+        diverged = sum(r["status"] != "ok" for r in mine)
+        colour = COLOURS.get(line, "black")
+        for series, (marker, _) in SERIES_MARKERS.items():
+            pts = [(r[cost], r[metric]) for r in good if r["series"] == series]
+            if pts:
+                ax.scatter(*zip(*pts), marker=marker, s=22, facecolors="none", edgecolors=colour, linewidths=1.0)
+        front = pareto_front([(r[cost], r[metric]) for r in good])
+        name = line.label + (f" ({diverged} diverged)" if diverged else "")
+        style = dict(color=colour, lw=1.4, ls=LINESTYLES.get(line, "-"), label=name, zorder=3 if line.solver else 2)
+        ax.plot(*(zip(*front) if front else ([], [])), **style)
+        for r in good:
+            if r["series"] == "cfl" and (r[cost], r[metric]) in front:
+                ax.annotate(f"{r['cfl']:g}", (r[cost], r[metric]), textcoords="offset points", xytext=(3, 3),
+                            fontsize=6, color=colour)
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.grid(True, which="both", alpha=0.3)
+
+
+def _series_legend(ax):
+    return [ax.scatter([], [], marker=m, facecolors="none", edgecolors="grey", label=text)
+            for m, text in SERIES_MARKERS.values()]
+
+
+def plot(rows, lines, out, plt, nx, t_end):
+    """accuracy_energy.png (energy error) and accuracy_fields.png (velocity, density L2) against cost."""
+    charts = [("accuracy_energy.png", [("energy_error", "max |E - E0| / E0 (state energy)")],
+               f"Energy error against cost, 2D normal impact, nx = {nx}, Ma {batch.MACH:g}, to t c0 = {t_end:g}"),
+              ("accuracy_fields.png", [("velocity_l2", "velocity: relative L2 error"),
+                                       ("density_l2", "density: relative L2 error")],
+               f"Field errors at t c0 = {t_end:g} against cost, particle by particle against the rk4 reference, "
+               f"nx = {nx}, Ma {batch.MACH:g}")]
+    files = []
+    for name, metrics, title in charts:
+        fig, axes = plt.subplots(len(metrics), 2, figsize=(11, 4.3 * len(metrics) + 0.6), squeeze=False)
+        for i, (metric, ylabel) in enumerate(metrics):
+            for j, cost in enumerate(("sweeps", "wall_s")):
+                ax = axes[i][j]
+                _panel(ax, rows, lines, metric, cost)
+                ax.set_xlabel(COST_LABELS[cost])
+                ax.set_ylabel(ylabel)
+        handles, labels = axes[0][0].get_legend_handles_labels()
+        series = _series_legend(axes[0][0])
+        fig.legend(handles + series, labels + [h.get_label() for h in series], loc="lower center",
+                   ncol=min(5, len(handles) + len(series)), fontsize=8, frameon=False)
+        fig.suptitle(title + "\nlines: Pareto front of each scheme; markers: every run that reached the end; "
+                     "numbers: CFL of the front's CFL-sweep runs", fontsize=10)
+        fig.tight_layout(rect=(0, 0.07 if len(metrics) == 1 else 0.04, 1, 1))
+        path = os.path.join(out, name)
+        fig.savefig(path, dpi=130)
+        plt.close(fig)
+        files.append(path)
+    return files
+
+
+TARGETS = [("energy_error", 1e-3), ("energy_error", 1e-6), ("velocity_l2", 1e-1), ("velocity_l2", 1e-2),
+           ("density_l2", 1e-1), ("density_l2", 1e-2)]
+
+
+def cheapest(rows, line, metric, target):
+    """The run of this line with the fewest sweeps whose metric is at most target, or None."""
+    fits = [r for r in rows if r["line"] == line and _usable(r, metric) and r[metric] <= target]
+    return min(fits, key=lambda r: r["sweeps"], default=None)
+
+
+def _describe(r):
+    text = f"{r['sweeps']} (CFL {r['cfl']:g}"
+    if r["solver"]:
+        text += f", tol {r['tol']:g}, cap {r['max_iters']}"
+    return text + ")"
+
+
+def report(rows, lines, header):
+    """Markdown: the method, and the sweeps each line needs to reach each error target (its Pareto front)."""
+    out = [header, "", __doc__.strip(), "", batch.RELAXATION_RULE, "",
+           "Wall times are measured with one thread per run, other runs (and whatever else runs on the machine) "
+           "in parallel: sweeps are the robust cost measure.", "",
+           "Cheapest run reaching each error target, in sweeps (run settings), '-' when none does:", "",
+           "| line | " + " | ".join(f"{m} <= {t:g}" for m, t in TARGETS) + " |",
+           "|---" * (len(TARGETS) + 1) + "|"]
+    for line in lines:
+        cells = [cheapest(rows, line, metric, target) for metric, target in TARGETS]
+        out.append(f"| {line.label} | " + " | ".join(_describe(c) if c else "-" for c in cells) + " |")
+    diverged = [f"{r['line'].label} CFL {r['cfl']:g}" for r in rows if r["status"] != "ok"]
+    if diverged:
+        out += ["", "Diverged (listed in accuracy.csv, left out of the charts): " + ", ".join(diverged) + "."]
+    return "\n".join(out) + "\n"

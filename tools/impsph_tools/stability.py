@@ -1,0 +1,108 @@
+"""Stability map on the 2D normal impact: every scheme at every CFL through t c0 = t_end.
+
+A cell is stable when the run reaches t_end, diverged when the driver stops it (exit code 3: a
+non-finite value or a density the scheme cannot use) at t c0 = t_c0_end. Its colour is the
+relative state-energy drift |E(t_end) - E0| / E0 (drift_state of summary.json). The IMPs run with
+the relaxation rule below (alpha and iteration cap per CFL) and the tolerance --tol (default 1e-8).
+"""
+import os
+
+import numpy as np
+
+from . import batch
+
+CSV_HEADER = ["scheme", "cfl", "status", "t_c0_end", "drift_state", "max_state_vs_int", "steps", "sweeps", "wall_s",
+              "solver", "positions", "alpha", "max_iters", "unconverged_steps", "residual_worst", "dt_c0"]
+DRIFT_FLOOR = 1e-12  # colour-scale floor: drifts below it show as it
+
+
+def plan(lines, cfls, tol):
+    specs = []
+    for line in lines:
+        for c in cfls:
+            name = batch.run_name(line, c)
+            specs.append(batch.imp_run(name, line, c, tol) if line.solver else batch.Run(name=name, line=line, cfl=c))
+    return specs
+
+
+def measure(results):
+    rows = []
+    for r in results:
+        s = r.summary
+        rows.append({"scheme": r.run.line.label, "cfl": r.run.cfl, "status": s["status"], "t_c0_end": s["t_c0"],
+                     "drift_state": s["drift_state"], "max_state_vs_int": s["max_state_vs_int"], "steps": s["steps"],
+                     "sweeps": s["sweeps"], "wall_s": s["wall_s"], "solver": r.run.line.solver,
+                     "positions": r.run.line.positions if r.run.line.solver else "", "alpha": r.run.alpha,
+                     "max_iters": r.run.max_iters, "unconverged_steps": s["unconverged_steps"],
+                     "residual_worst": s["residual_worst"], "dt_c0": s["dt"] * s["c0"]})
+    return rows
+
+
+def _cell_text(row):
+    if row["status"] != "ok":
+        start = row["t_c0_end"]
+        return f"diverged\nin step {row['steps'] + 1}\nt c0 {start:.3g} \u2192 {start + row['dt_c0']:.3g}"
+    text = f"{row['drift_state']:+.1e}"
+    if row["unconverged_steps"]:
+        text += f"\nres {row['residual_worst']:.0e}"
+    return text
+
+
+def plot(rows, out, plt, nx, t_end):
+    """stability.png: schemes (rows) by CFL (columns), colour |drift|, diverged cells hatched."""
+    from matplotlib.colors import LogNorm
+    from matplotlib.patches import Rectangle
+
+    schemes = list(dict.fromkeys(r["scheme"] for r in rows))
+    cfls = sorted(set(r["cfl"] for r in rows))
+    cell = {(r["scheme"], r["cfl"]): r for r in rows}
+    drift = np.full((len(schemes), len(cfls)), np.nan)
+    for (scheme, cfl), r in cell.items():
+        if r["status"] == "ok":
+            drift[schemes.index(scheme), cfls.index(cfl)] = max(abs(r["drift_state"]), DRIFT_FLOOR)
+    finite = drift[np.isfinite(drift)]
+    norm = LogNorm(vmin=max(DRIFT_FLOOR, finite.min() if finite.size else DRIFT_FLOOR),
+                   vmax=max(1.0, finite.max() if finite.size else 1.0))
+
+    fig, ax = plt.subplots(figsize=(1.3 * len(cfls) + 4.2, 0.8 * len(schemes) + 2.0))
+    image = ax.imshow(np.ma.masked_invalid(drift), cmap="viridis", norm=norm, aspect="auto")
+    for (scheme, cfl), r in cell.items():
+        i, j = schemes.index(scheme), cfls.index(cfl)
+        if r["status"] != "ok":
+            ax.add_patch(Rectangle((j - 0.5, i - 0.5), 1, 1, facecolor="0.85", edgecolor="0.45", hatch="///", lw=0))
+            colour = "black"
+        else:
+            colour = "white" if norm(drift[i, j]) < 0.6 else "black"
+        ax.text(j, i, _cell_text(r), ha="center", va="center", fontsize=7.5, color=colour)
+    ax.set_xticks(range(len(cfls)), [f"{c:g}" for c in cfls])
+    ax.set_yticks(range(len(schemes)), schemes)
+    ax.set_xlabel("CFL (dt = CFL h / c0)")
+    ax.set_title(f"Stability of the 2D normal impact (nx = {nx}, Ma {batch.MACH:g}) through t c0 = {t_end:g}\n"
+                 "colour and number: state-energy drift (E(t_end) - E0) / E0; "
+                 "hatched: diverged (the step that failed);\n"
+                 "res: worst IMP residual when steps ended unconverged at the iteration cap", fontsize=9)
+    fig.colorbar(image, ax=ax, label="|E(t_end) - E0| / E0")
+    fig.tight_layout()
+    path = os.path.join(out, "stability.png")
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return path
+
+
+
+def _line_summary(label, rows):
+    mine = sorted((r for r in rows if r["scheme"] == label), key=lambda r: r["cfl"])
+    ok = [f"{r['cfl']:g} ({r['drift_state']:+.1e})" for r in mine if r["status"] == "ok"]
+    failed = [f"{r['cfl']:g} (step {r['steps'] + 1}, from t c0 {r['t_c0_end']:.3g})" for r in mine
+              if r["status"] != "ok"]
+    parts = (["reaches the end at CFL " + ", ".join(ok)] if ok else []) + \
+            (["diverges at CFL " + ", ".join(failed)] if failed else [])
+    return f"- {label}: " + "; ".join(parts) + "."
+
+
+def report(rows, header):
+    """Markdown: the method and, per line, where it reaches the end (with its drift) and where it diverges."""
+    labels = list(dict.fromkeys(r["scheme"] for r in rows))
+    text = [header, "", __doc__.strip(), "", batch.RELAXATION_RULE, "",
+            "In brackets: the state-energy drift (E(t_end) - E0) / E0, or the step that diverged.", ""]
+    return "\n".join(text + [_line_summary(label, rows) for label in labels]) + "\n"
