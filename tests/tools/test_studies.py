@@ -52,7 +52,8 @@ class Studies(unittest.TestCase):
         study("stability", "--out", self.out, "--jobs", "2", *TINY)
         header, rows = read_rows(os.path.join(self.out, "stability.csv"))
         self.assertEqual(header, stability.CSV_HEADER)
-        lines = 3 + batch.has_anderson(BINARY)  # rk4, imp-geometric, its start-positions variant (+ anderson)
+        # rk4, imp-geometric, its start-positions variant (+ anderson with mid and with start positions)
+        lines = 3 + 2 * batch.has_anderson(BINARY)
         self.assertEqual(len(rows), lines * 2)
         self.assertTrue(all(r["status"] in ("ok", "diverged") for r in rows))
         rk4 = {float(r["cfl"]): r for r in rows if r["scheme"] == "rk4"}
@@ -67,7 +68,8 @@ class Studies(unittest.TestCase):
         header, rows = read_rows(os.path.join(self.out, "accuracy.csv"))
         self.assertEqual(header, accuracy.CSV_HEADER)
         imp_rows = 2 + 1 + 1  # CFL sweep, tolerance sweep, cap sweep
-        self.assertEqual(len(rows), 2 + imp_rows * (1 + batch.has_anderson(BINARY)))
+        imp_lines = 2 + 2 * batch.has_anderson(BINARY)  # relax and (anderson) with mid and start positions
+        self.assertEqual(len(rows), 2 + imp_rows * imp_lines)
         for r in rows:
             finite = all(math.isfinite(float(r[k])) for k in ("velocity_l2", "density_l2"))
             self.assertEqual(finite, r["status"] == "ok", r)

@@ -31,9 +31,9 @@ class Planning(unittest.TestCase):
     def test_stability_plan_covers_every_line_and_cfl(self):
         lines = batch.study_lines(["rk4", "imp-geometric"], anderson=True, start_positions=True)
         self.assertEqual(lines, [batch.Line("rk4"), batch.Line("imp-geometric", "relax"), batch.ANDERSON,
-                                 batch.START_POSITIONS])
+                                 batch.START_POSITIONS, batch.ANDERSON_START])
         specs = stability.plan(lines, [0.5, 5], 1e-8)
-        self.assertEqual(len(specs), 4 * 2)
+        self.assertEqual(len(specs), 5 * 2)
         self.assertEqual(len({s.name for s in specs}), len(specs))
 
     def test_accuracy_plan_has_reference_and_imp_sweeps(self):
