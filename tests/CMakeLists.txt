@@ -13,7 +13,7 @@ add_test(NAME InstalledPackage.ConsumerBuildsAndRuns
           -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer_work -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.cmake)
 
 if(TARGET impsph_driver)
-  add_executable(driver_tests test_eos.cpp test_integrators.cpp test_anderson.cpp test_cli.cpp)
+  add_executable(driver_tests test_eos.cpp test_integrators.cpp test_anderson.cpp test_cli.cpp test_reliability.cpp)
   target_link_libraries(driver_tests PRIVATE impsph_driver GTest::gtest GTest::gtest_main)
   target_compile_definitions(driver_tests PRIVATE IMPSPH_EXE="$<TARGET_FILE:impsph>")
   add_dependencies(driver_tests impsph)

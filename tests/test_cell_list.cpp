@@ -249,10 +249,10 @@ TYPED_TEST(CellListTest, RejectsBadInput) {
   }
   {
     auto P = make_particles<Real, Dim>(4, 0.1, 0.0, 1u);
-    P.x[0][1] = Real(1e7);  // a stray particle: far too many cells
+    P.x[0][1] = Real(1e7);  // a stray particle: far too many cells (a property of the data)
     CellList<Real, Dim> cl(ok);
     auto v = P.view();
-    EXPECT_THROW(cl.sort(v), std::invalid_argument);
+    EXPECT_THROW(cl.sort(v), std::domain_error);
   }
   {
     auto P = make_particles<Real, Dim>(4, 0.1, 0.0, 1u);

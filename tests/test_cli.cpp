@@ -130,7 +130,8 @@ INSTANTIATE_TEST_SUITE_P(
                       BadInput{"normal-impact --tol 0", "--tol"}, BadInput{"normal-impact --max-iters 0", "--max-iters"},
                       BadInput{"normal-impact --precision half", "--precision"},
                       BadInput{"normal-impact --nx abc", "--nx"}, BadInput{"normal-impact --frobnicate", "frobnicate"},
-                      BadInput{"dam-break", "dam-break"}, BadInput{"normal-impact --threads -1", "--threads"}),
+                      BadInput{"dam-break", "dam-break"}, BadInput{"normal-impact --threads -1", "--threads"},
+                      BadInput{"normal-impact \"\"", "empty"}, BadInput{"normal-impact --mindec \"\"", "empty"}),
     [](const ::testing::TestParamInfo<BadInput>& info) {
       std::string name = info.param.args;
       for (char& ch : name)

@@ -363,6 +363,18 @@ TYPED_TEST(OperatorTest, RejectsInconsistentInput) {
   auto cl_small = sorted_cells(P, Real(0.1));  // radius below the kernel support
   EXPECT_THROW(grad_div(SimdPath{}, cl_small, W, P.view(), out.view()), std::invalid_argument);
   EXPECT_THROW(set_simd_arch("mmx"), std::invalid_argument);
+  // Non-finite input: a clear error instead of silent garbage.
+  for (int field = 0; field < 4; ++field) {
+    auto Q = P;
+    Real* target[] = {Q.p.data(), Q.vol.data(), Q.u[0].data(), Q.x[Dim - 1].data()};
+    target[field][3] = field == 1 ? Real(-1) : std::numeric_limits<Real>::quiet_NaN();
+    try {
+      grad_div(SimdPath{}, cl, W, Q.view(), out.view());
+      ADD_FAILURE() << "field " << field << " accepted";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find("particle 3"), std::string::npos) << e.what();
+    }
+  }
 }
 
 // A kernel whose factor is a polynomial in r^2 with dyadic coefficients, on dyadic data, keeps

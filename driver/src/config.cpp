@@ -5,6 +5,7 @@
 #include <string>
 
 #include <fmt/format.h>
+#include <nlohmann/json.hpp>
 
 namespace impsph {
 
@@ -80,6 +81,104 @@ void validate(const RunConfig& c) {
   if (!is_imp(c.scheme)) {
     require(c.solver == Solver::relax, fmt::format("--solver applies to the IMP schemes, not {}", to_string(c.scheme)));
   }
+}
+
+namespace {
+
+template <class E>
+E enum_from(const std::string& name, std::initializer_list<E> all) {
+  for (E e : all)
+    if (name == to_string(e)) return e;
+  throw std::invalid_argument("unknown value '" + name + "'");
+}
+
+}  // namespace
+
+std::string config_to_json(const RunConfig& c) {
+  nlohmann::json j = {{"scene", c.scene},
+                      {"dim", c.dim},
+                      {"nx", c.nx},
+                      {"hdx", c.hdx},
+                      {"mach", c.mach},
+                      {"cfl", c.cfl},
+                      {"t_end", c.t_end},
+                      {"steps", c.max_steps},
+                      {"scheme", to_string(c.scheme)},
+                      {"positions", to_string(c.positions)},
+                      {"solver", to_string(c.solver)},
+                      {"relax", to_string(c.relax)},
+                      {"alpha", c.alpha},
+                      {"mindec", c.mindec},
+                      {"inc", c.inc},
+                      {"tol", c.tol},
+                      {"tol_max", c.tol_max},
+                      {"tol_power", std::isfinite(c.tol_power) ? nlohmann::json(c.tol_power) : nlohmann::json("inf")},
+                      {"max_iters", c.max_iters},
+                      {"anderson_depth", c.anderson_depth},
+                      {"anderson_damping", c.anderson_damping},
+                      {"skin", c.skin},
+                      {"cells_per_radius", c.cells_per_radius},
+                      {"rebuild", to_string(c.rebuild)},
+                      {"precision", c.precision},
+                      {"threads", c.threads},
+                      {"out", c.out},
+                      {"log_residuals", c.log_residuals},
+                      {"vtk_every", c.vtk_every},
+                      {"checkpoint_every", c.checkpoint_every},
+                      {"quiet", c.quiet},
+                      {"progress_interval", c.progress_interval}};
+  return j.dump();
+}
+
+RunConfig config_from_json(const std::string& text) {
+  try {
+    const auto j = nlohmann::json::parse(text);
+    RunConfig c;
+    c.scene = j.at("scene").get<std::string>();
+    c.dim = j.at("dim").get<int>();
+    c.nx = j.at("nx").get<int>();
+    c.hdx = j.at("hdx").get<double>();
+    c.mach = j.at("mach").get<double>();
+    c.cfl = j.at("cfl").get<double>();
+    c.t_end = j.at("t_end").get<double>();
+    c.max_steps = j.at("steps").get<long>();
+    c.scheme = enum_from(j.at("scheme").get<std::string>(), {Scheme::imp_geometric, Scheme::imp_arithmetic,
+                                                              Scheme::symplectic, Scheme::heun, Scheme::rk4});
+    c.positions = enum_from(j.at("positions").get<std::string>(), {MidPositions::mid, MidPositions::start});
+    c.solver = enum_from(j.at("solver").get<std::string>(), {Solver::relax, Solver::anderson});
+    c.relax = enum_from(j.at("relax").get<std::string>(), {Relaxation::fixed, Relaxation::automatic});
+    c.alpha = j.at("alpha").get<double>();
+    c.mindec = j.at("mindec").get<double>();
+    c.inc = j.at("inc").get<double>();
+    c.tol = j.at("tol").get<double>();
+    c.tol_max = j.at("tol_max").get<double>();
+    c.tol_power = j.at("tol_power").is_string() ? std::numeric_limits<double>::infinity()
+                                                : j.at("tol_power").get<double>();
+    c.max_iters = j.at("max_iters").get<int>();
+    c.anderson_depth = j.at("anderson_depth").get<int>();
+    c.anderson_damping = j.at("anderson_damping").get<double>();
+    c.skin = j.at("skin").get<double>();
+    c.cells_per_radius = j.at("cells_per_radius").get<int>();
+    c.rebuild = enum_from(j.at("rebuild").get<std::string>(), {Rebuild::automatic, Rebuild::always});
+    c.precision = j.at("precision").get<std::string>();
+    c.threads = j.at("threads").get<int>();
+    c.out = j.at("out").get<std::string>();
+    c.log_residuals = j.at("log_residuals").get<bool>();
+    c.vtk_every = j.at("vtk_every").get<long>();
+    c.checkpoint_every = j.at("checkpoint_every").get<long>();
+    c.quiet = j.at("quiet").get<bool>();
+    c.progress_interval = j.at("progress_interval").get<double>();
+    return c;
+  } catch (const nlohmann::json::exception& e) {
+    throw std::invalid_argument(std::string("run configuration: ") + e.what());
+  }
+}
+
+bool restart_may_change(const std::string& option) {
+  for (const char* ok : {"--out", "--t-end", "--steps", "--threads", "--quiet", "--progress-interval",
+                         "--checkpoint-every", "--vtk-every"})
+    if (option == ok) return true;
+  return false;
 }
 
 }  // namespace impsph

@@ -69,4 +69,12 @@ bool is_imp(Scheme s);
 // Throws std::invalid_argument naming the offending value.
 void validate(const RunConfig& c);
 
+// Every field, by its command-line name (without dashes, '-' as '_'), for summary.json and
+// checkpoints. from_json throws std::invalid_argument for a missing or ill-typed field.
+std::string config_to_json(const RunConfig& c);
+RunConfig config_from_json(const std::string& text);
+
+// Options a restart may change; the rest is the checkpointed run's.
+bool restart_may_change(const std::string& option);
+
 }  // namespace impsph

@@ -3,6 +3,7 @@
 // so a reader (or a crash, or a full disk) never leaves a half-written file behind.
 #include <cstdint>
 #include <filesystem>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -24,6 +25,15 @@ class CsvTable {
   }
   void save(const std::filesystem::path& path) const { write_file_atomic(path, text_); }
   const std::string& text() const { return text_; }
+  // A table saved before (e.g. in a checkpoint); throws std::invalid_argument unless it starts
+  // with the expected header line.
+  static CsvTable from_text(const std::string& text, const std::string& header) {
+    if (text.compare(0, header.size() + 1, header + "\n") != 0)
+      throw std::invalid_argument("a saved table does not start with the header " + header);
+    CsvTable t(header);
+    t.text_ = text;
+    return t;
+  }
 
  private:
   std::string text_;

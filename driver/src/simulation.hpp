@@ -1,5 +1,8 @@
 #pragma once
 // A whole run: scene, integrator, energy bookkeeping, output files, progress, divergence.
+#include <string>
+#include <vector>
+
 #include "config.hpp"
 
 namespace impsph {
@@ -14,5 +17,11 @@ inline constexpr int interrupted = 130;
 
 // Runs the configured simulation and returns the process exit code. Messages go to stderr.
 int run_simulation(const RunConfig& config);
+
+// Continues the run saved in a checkpoint. given lists the options the user set explicitly; only
+// those restart_may_change() accepts are taken from overrides (others: std::invalid_argument).
+// A corrupt, truncated or foreign checkpoint throws CheckpointError (an std::invalid_argument).
+int restart_simulation(const std::string& checkpoint, const RunConfig& overrides,
+                       const std::vector<std::string>& given);
 
 }  // namespace impsph

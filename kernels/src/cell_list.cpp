@@ -71,7 +71,7 @@ void CellList<Real, Dim>::set_up_grid(const std::array<const Real*, Dim>& x) {
     } else {
       const double cells = std::floor(double(hi - lo) / double(min_edge)) + 1.0;
       if (cells > 1e12)
-        throw std::invalid_argument("CellList: axis " + std::to_string(d) + " spans " + str(hi - lo) +
+        throw std::domain_error("CellList: axis " + std::to_string(d) + " spans " + str(hi - lo) +
                                     ", too many cells of edge " + str(min_edge));
       ncell_[d] = std::size_t(cells);
       edge_[d] = min_edge;
@@ -84,7 +84,7 @@ void CellList<Real, Dim>::set_up_grid(const std::array<const Real*, Dim>& x) {
   // A dense grid is only sensible when cells and particles are of the same order.
   const double limit = std::max(16.0 * double(n_total_), double(1 << 20));
   if (total > limit)
-    throw std::invalid_argument("CellList: the particles span " + str(total) + " cells for " +
+    throw std::domain_error("CellList: the particles span " + str(total) + " cells for " +
                                 std::to_string(n_total_) +
                                 " particles; the domain is too sparse for a cell grid "
                                 "(a stray particle far from the others?)");

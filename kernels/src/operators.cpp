@@ -1,6 +1,8 @@
 #include "impsph/operators.hpp"
 
+#include <algorithm>
 #include <atomic>
+#include <cmath>
 #include <cstdlib>
 #include <stdexcept>
 
@@ -112,6 +114,26 @@ PositionArrays<Real, Dim> checked_inputs(const char* op, const CellList<Real, Di
   if (!in.vol) fail("volume field is null (set vol = m / rho)");
   if (need_p && !in.p) fail("pressure field is null");
   if (need_div && !out.div && in.n_owned) fail("divergence output is null");
+  // Non-finite input would come out as silent garbage: find it (one cheap pass) and name it.
+  const long long n = (long long)in.n_total;
+  long long bad = -1;
+#pragma omp parallel for schedule(static) reduction(max : bad)
+  for (long long i = 0; i < n; ++i) {
+    bool ok = std::isfinite(in.vol[i]) && in.vol[i] > Real(0);
+    if (need_p) ok = ok && std::isfinite(in.p[i]);
+    for (int d = 0; d < Dim; ++d) {
+      ok = ok && std::isfinite(in.x[d][i]);
+      if (need_u) ok = ok && std::isfinite(in.u[d][i]);
+    }
+    if (!ok) bad = std::max(bad, i);
+  }
+  if (bad >= 0) {
+    const std::size_t i = std::size_t(bad);
+    std::string what = !(std::isfinite(in.vol[i]) && in.vol[i] > Real(0)) ? "volume (must be > 0)"
+                       : need_p && !std::isfinite(in.p[i])                  ? "pressure"
+                                                                            : "position or velocity";
+    fail("particle " + std::to_string(i) + " has a non-finite " + what);
+  }
   return x;
 }
 
