@@ -309,7 +309,11 @@ class Simulation {
     energy_ = CsvTable::from_text(ck.blob("energy.csv"), energy_header);
     solver_ = CsvTable::from_text(ck.blob("solver.csv"), solver_header);
     residual_log_ = CsvTable::from_text(ck.blob("residuals.csv"), residual_header);
-    check_physical<Real, Dim>(s.x, s.u, s.rho, "checkpointed state");
+    try {
+      check_physical<Real, Dim>(s.x, s.u, s.rho, "the saved state");
+    } catch (const Diverged& e) {
+      ck.fail(e.what());
+    }
   }
 
   void save() {
