@@ -6,3 +6,6 @@ if(TARGET impsph)
   set_tests_properties(Tools.Studies PROPERTIES ENVIRONMENT "IMPSPH=$<TARGET_FILE:impsph>;OMP_WAIT_POLICY=PASSIVE"
                        TIMEOUT 120)
 endif()
+
+add_test(NAME Tools.BenchTool COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_bench_tool.py)
+set_tests_properties(Tools.BenchTool PROPERTIES TIMEOUT 60)

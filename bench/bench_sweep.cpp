@@ -1,0 +1,174 @@
+// The fused gradient + divergence sweep, impsph::grad_div, scalar reference path vs SIMD path.
+//
+// Throughput is counted in useful pairs: ordered pairs i != j with |r_i - r_j| < 2h, the
+// interactions that contribute. The cell list also hands the sweep candidates outside the support
+// (cell edge 2h + skin, 3^Dim cells), which the SIMD path computes and masks off; the ratio
+// useful / candidates is the cell list's efficiency, reported as useful_fraction.
+#include <cstdint>
+#include <cstdio>
+#include <memory>
+#include <string>
+#include <type_traits>
+#include <utility>
+#include <vector>
+
+#include "common.hpp"
+#include "impsph/cell_list.hpp"
+#include "impsph/operators.hpp"
+#include "impsph/simd_math.hpp"
+#include "impsph/wendland.hpp"
+
+namespace impsph::bench {
+
+// FLOPs of the fused grad+div evaluator per candidate pair (detail::interact +
+// WendlandC2::grad_factor + GradDivEvaluator::pair), counting add/sub/mul as 1, fma as 2, sqrt as
+// 1, compare/select as 0. Breakdown in bench/README.md.
+template <int Dim>
+inline constexpr int distance_flops = Dim == 2 ? 5 : 8;  // dx and r2: all a scalar rejection costs
+template <int Dim>
+inline constexpr int pair_flops = Dim == 2 ? 25 : 33;    // distance + grad_factor (6) + pair (14 | 19)
+
+namespace {
+
+template <class Real, int Dim>
+struct SweepCase {
+  SweepCase(int nx, double hdx)
+      : P(jittered_lattice<Real, Dim>(nx)), out(P.n_owned()), kernel(Real(hdx / nx)), cells(options(kernel)) {
+    auto v = P.view();
+    cells.sort(v);
+    count();
+  }
+
+  static CellListOptions<Real, Dim> options(const WendlandC2<Real, Dim>& k) {
+    CellListOptions<Real, Dim> o;
+    o.radius = k.support;
+    o.skin = Real(0.25) * k.h;  // the driver's default skin
+    return o;
+  }
+
+  // Useful pairs (i != j inside the support, with the sweep's own arithmetic for r2), candidates
+  // (every j the cell list offers), and the lanes the SIMD loop executes (full batches, a range
+  // tail as one more batch, a range shorter than a batch scalar).
+  void count() {
+    const std::size_t W = simd_width<Real>();
+    const Real r2max = kernel.support2();
+    const long long ncells = (long long)cells.num_cells();
+    double u = 0, c = 0, l = 0;
+#pragma omp parallel for schedule(dynamic, 64) reduction(+ : u, c, l) num_threads(omp_get_num_procs())
+    for (long long cell = 0; cell < ncells; ++cell) {
+      std::vector<CellRange<Real, Dim>> ranges;
+      cells.candidate_ranges(std::size_t(cell), ranges);
+      const auto [ib, ie] = cells.owned_particles(std::size_t(cell));
+      for (std::size_t i = ib; i < ie; ++i) {
+        for (const auto& r : ranges) {
+          const std::size_t len = r.end - r.begin;
+          c += double(len);
+          l += double(len >= W ? (len + W - 1) / W * W : len);
+          for (std::size_t j = r.begin; j < r.end; ++j) {
+            Real r2 = 0;
+            for (int d = 0; d < Dim; ++d) {
+              const Real dx = (P.x[d][i] - r.shift[d]) - P.x[d][j];
+              r2 = mul_add(dx, dx, r2);
+            }
+            if (r2 < r2max && i != j) u += 1;
+          }
+        }
+      }
+    }
+    useful = u;
+    candidates = c;
+    simd_lanes = l;
+  }
+
+  ParticleArrays<Real, Dim> P;
+  RateArrays<Real, Dim> out;
+  WendlandC2<Real, Dim> kernel;
+  CellList<Real, Dim> cells;
+  double useful = 0, candidates = 0, simd_lanes = 0;
+};
+
+// One configuration at a time: benchmarks of the same configuration are registered together and
+// share it; Google Benchmark calls a benchmark function several times while it sizes the run.
+template <class Real, int Dim>
+SweepCase<Real, Dim>& sweep_case(int nx, double hdx) {
+  static std::string key;
+  static std::shared_ptr<void> slot;
+  const std::string k = std::string(real_name<Real>()) + "/" + std::to_string(Dim) + "/" + std::to_string(nx) +
+                        "/" + std::to_string(hdx) + "/" + simd_arch();
+  if (k != key || !slot) {
+    slot.reset();
+    slot = std::make_shared<SweepCase<Real, Dim>>(nx, hdx);
+    key = k;
+  }
+  return *static_cast<SweepCase<Real, Dim>*>(slot.get());
+}
+
+template <class Real, int Dim, class Path>
+void grad_div_sweep(benchmark::State& state, int nx, double hdx, int threads) {
+  constexpr bool simd = std::is_same<Path, SimdPath>::value;
+  auto& c = sweep_case<Real, Dim>(nx, hdx);
+  set_threads(threads);
+  const auto in = c.P.view();
+  const auto out = c.out.view();
+  grad_div(Path{}, c.cells, c.kernel, in, out);  // warm caches and the OpenMP pool
+  {
+    InstructionRegion region;
+    for (auto _ : state) {
+      grad_div(Path{}, c.cells, c.kernel, in, out);
+      benchmark::ClobberMemory();
+    }
+  }
+  using benchmark::Counter;
+  const double n = double(c.P.n_owned());
+  // Arithmetic the hardware does: SIMD computes every lane in full, the scalar path stops after
+  // r2 outside the support (the self pair, inside, is computed in full too).
+  const double executed = simd ? pair_flops<Dim> * c.simd_lanes
+                               : distance_flops<Dim> * c.candidates +
+                                     (pair_flops<Dim> - distance_flops<Dim>) * (c.useful + n);
+  state.SetItemsProcessed(state.iterations() * std::int64_t(c.useful));
+  state.counters["candidate_pairs_per_second"] = Counter(c.candidates, Counter::kIsIterationInvariantRate);
+  state.counters["gflops"] = Counter(executed * 1e-9, Counter::kIsIterationInvariantRate);
+  state.counters["useful_gflops"] = Counter(pair_flops<Dim> * c.useful * 1e-9, Counter::kIsIterationInvariantRate);
+  state.counters["particles"] = n;
+  state.counters["useful_per_particle"] = c.useful / n;
+  state.counters["candidates_per_particle"] = c.candidates / n;
+  state.counters["useful_fraction"] = c.useful / (simd ? c.simd_lanes : c.candidates);
+}
+
+std::string hdx_name(double hdx) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%g", hdx);
+  return buf;
+}
+
+template <class Real, int Dim>
+void register_config(double hdx) {
+  for (double n : {1e4, 1e5, 1e6}) {
+    const int nx = lattice_side<Dim>(n);
+    for (bool simd : {false, true}) {
+      if (!simd && n > 1e5) continue;  // the scalar reference at 1e6 only costs time
+      for (int threads : {1, 2}) {
+        const std::string name = std::string("GradDiv/path:") + (simd ? "simd" : "scalar") + "/real:" +
+                                 real_name<Real>() + "/dim:" + std::to_string(Dim) + "/hdx:" + hdx_name(hdx) +
+                                 "/n:" + std::to_string(long(n)) + "/omp:" + std::to_string(threads);
+        if (simd)
+          add(name, [=](benchmark::State& s) { grad_div_sweep<Real, Dim, SimdPath>(s, nx, hdx, threads); });
+        else
+          add(name, [=](benchmark::State& s) { grad_div_sweep<Real, Dim, ScalarPath>(s, nx, hdx, threads); });
+      }
+    }
+  }
+}
+
+}  // namespace
+
+void register_sweep_benchmarks() {
+  register_config<float, 2>(2.0);
+  register_config<double, 2>(2.0);
+  register_config<float, 3>(1.3);
+  register_config<double, 3>(1.3);
+  register_config<float, 3>(2.0);
+  register_config<double, 3>(2.0);
+}
+
+}  // namespace impsph::bench
