@@ -1,6 +1,9 @@
 // The linear EOS: compression energy and the energy-consistent mid-point pressure of the new IMP.
 #include <cmath>
 #include <limits>
+#include <vector>
+
+#include <xsimd/xsimd.hpp>
 
 #include <gtest/gtest.h>
 
@@ -66,6 +69,34 @@ void scan_quotient() {
 
 TEST(EnergyConsistentPressure, QuotientAccurateEverywhereDouble) { scan_quotient<double>(); }
 TEST(EnergyConsistentPressure, QuotientAccurateEverywhereFloat) { scan_quotient<float>(); }
+
+// The IMP evaluates the rules on SIMD batches: lane by lane they must agree with the scalar
+// evaluation to a few eps (xsimd's log1p may differ from libm's by an ulp or two), with lanes on
+// both sides of the series switch mixed within one batch.
+template <class Real>
+void batch_matches_scalar() {
+  using B = xsimd::batch<Real>;
+  const LinearEos<Real> eos{Real(10), Real(1)};
+  std::vector<Real> a, b;
+  for (int k = 0; k < 64; ++k) {
+    a.push_back(Real(1) + Real(0.003) * Real(k % 7 - 3));
+    b.push_back(a.back() * (Real(1) + Real(std::pow(10.0, -6.0 + 5.5 * (k % 13) / 12.0)) * Real(k % 2 ? 1 : -1)));
+  }
+  for (std::size_t i = 0; i + B::size <= a.size(); i += B::size) {
+    const B ra = B::load_unaligned(a.data() + i), rb = B::load_unaligned(b.data() + i);
+    alignas(64) Real p[B::size], rm[B::size];
+    GeometricMidpoint::pressure(eos, ra, rb).store_unaligned(p);
+    GeometricMidpoint::density(ra, rb).store_unaligned(rm);
+    for (std::size_t l = 0; l < B::size; ++l) {
+      const Real ps = GeometricMidpoint::pressure(eos, a[i + l], b[i + l]);
+      EXPECT_NEAR(p[l], ps, 8 * std::numeric_limits<Real>::epsilon() * eos.c0 * eos.c0) << i + l;
+      EXPECT_EQ(rm[l], GeometricMidpoint::density(a[i + l], b[i + l]));
+    }
+  }
+}
+
+TEST(EnergyConsistentPressure, BatchesMatchScalarsDouble) { batch_matches_scalar<double>(); }
+TEST(EnergyConsistentPressure, BatchesMatchScalarsFloat) { batch_matches_scalar<float>(); }
 
 TEST(EnergyConsistentPressure, BranchesMeetSmoothly) {
   // Just below and above the switch the two formulas agree to rounding.

@@ -2,8 +2,11 @@
 // Barotropic equations of state. An EOS gives the pressure, the specific compression energy
 // e_c(rho) = int p / rho^2 drho (zero at the reference density) and the energy-consistent
 // mid-point pressure rho_a rho_b (e_c(rho_b) - e_c(rho_a)) / (rho_b - rho_a) used by the new IMP.
-// Another EOS (e.g. Tait) is one more struct with these three members.
+// Another EOS (e.g. Tait) is one more struct with these three members. The pressures are written
+// for any value type T, a Real or an xsimd batch, so the IMP's mid-state loop is vectorised.
 #include <cmath>
+
+#include "impsph/simd_math.hpp"
 
 namespace impsph {
 
@@ -13,7 +16,10 @@ struct LinearEos {
   Real c0;
   Real rho0;
 
-  Real pressure(Real rho) const { return c0 * c0 * (rho - rho0); }
+  template <class T>
+  T pressure(const T& rho) const {
+    return T(c0 * c0) * (rho - T(rho0));
+  }
 
   // e_c = c0^2 (ln(rho/rho0) + rho0/rho - 1) = c0^2 (log1p(y) - y/(1+y)), y = rho/rho0 - 1.
   // Near rho0 the two terms cancel to y^2/2: below |y| = 1e-2 the series
@@ -29,18 +35,22 @@ struct LinearEos {
 
   // rho_a rho_b (e_c(b) - e_c(a)) / (b - a) = c0^2 (a g(x) - rho0) with x = (b - a)/a and
   // g(x) = (1 + x) log1p(x) / x, which is removable-singular at x = 0 (g -> 1, p -> p(a)).
-  // Below |x| = 1e-2 g is its series 1 + sum_{k>=1} (-1)^(k+1) x^k / (k (k+1)), truncated after
-  // x^8 (remainder < 1.2e-19 relative); above, log1p keeps the quotient free of cancellation.
-  Real energy_consistent_pressure(Real rho_a, Real rho_b) const {
-    const Real x = (rho_b - rho_a) / rho_a;
-    return c0 * c0 * (rho_a * quotient_factor(x) - rho0);
+  template <class T>
+  T energy_consistent_pressure(const T& rho_a, const T& rho_b) const {
+    const T x = (rho_b - rho_a) / rho_a;
+    return T(c0 * c0) * (rho_a * quotient_factor(x) - T(rho0));
   }
 
-  static Real quotient_factor(Real x) {
-    if (std::fabs(x) >= Real(1e-2)) return (Real(1) + x) * std::log1p(x) / x;
-    Real s = 0;
-    for (int k = 8; k >= 1; --k) s = s * x + Real((k % 2 == 1) ? 1.0 : -1.0) / Real(k * (k + 1));
-    return Real(1) + s * x;
+  // Below |x| = 1e-2, g is its series 1 + sum_{k>=1} (-1)^(k+1) x^k / (k (k+1)), truncated after
+  // x^8 (remainder < 1.2e-19 relative); above, log1p keeps the quotient free of cancellation.
+  template <class T>
+  static T quotient_factor(const T& x) {
+    T s(Real(0));
+    for (int k = 8; k >= 1; --k) s = s * x + T(Real((k % 2 == 1) ? 1.0 : -1.0) / Real(k * (k + 1)));
+    const T series = T(Real(1)) + s * x;
+    const auto large = abs_of(x) >= T(Real(1e-2));
+    if (!any_of(large)) return series;
+    return select_of(large, (T(Real(1)) + x) * log1p_of(x) / x, series);
   }
 };
 

@@ -63,8 +63,9 @@ class ImpIntegrator final : public Integrator<Real, Dim> {
       build_mid_state(s, dt, it);
       auto& xs = cfg_.positions == MidPositions::mid ? x_mid_ : s.x;
       nb_.prepare(xs);
-      const Powers powers = pressure_rates(nb_, xs, u_mid_, rho_mid_, vol_, p_mid_, work_, a_star_, d_star_);
-      const ResidualStats r = residuals(s, dt);
+      nb_.sweep(xs, u_mid_, vol_, p_mid_, work_.grad, work_.div);
+      Powers powers;
+      const ResidualStats r = rates_and_residuals(s, dt, powers);
       rep.iters = it + 1;
       if (this->on_iteration) this->on_iteration(it, r.p95);
       // A residual this large means the iterate is no longer a state of the fluid (velocity
@@ -120,33 +121,51 @@ class ImpIntegrator final : public Integrator<Real, Dim> {
   }
 
   // u_mid = u_n + dt/2 a, rho_n+1 = rho_n + dt d, the rule's rho_mid and p_mid, V = m / rho_mid,
-  // r_mid = r_n + dt/2 u_mid.
+  // r_mid = r_n + dt/2 u_mid: a batch of particles at a time (the rule is written for batches),
+  // then the last n % W one by one. The split depends on n only, not on the thread count.
   void build_mid_state(State<Real, Dim>& s, double dt_d, int it) {
-    const Real dt = Real(dt_d), half = Real(0.5) * dt;
-    const bool mid_positions = cfg_.positions == MidPositions::mid;
-    const std::size_t n = s.n;
-    long long bad = -1;
-#pragma omp parallel for schedule(static) reduction(max : bad)
-    for (std::size_t i = 0; i < n; ++i) {
-      const Real rho1 = s.rho[i] + dt * d_[i];
-      if (!Rule::defined(s.rho[i], rho1)) bad = std::max(bad, (long long)i);
-      for (int k = 0; k < Dim; ++k) {
-        u_mid_[k][i] = s.u[k][i] + half * a_[k][i];
-        if (mid_positions) x_mid_[k][i] = s.x[k][i] + half * u_mid_[k][i];
-      }
-      rho_mid_[i] = Rule::density(s.rho[i], rho1);
-      p_mid_[i] = Rule::pressure(eos_, s.rho[i], rho1);
-      vol_[i] = s.m[i] / rho_mid_[i];
-    }
-    if (bad >= 0)
+    using B = xsimd::batch<Real>;
+    constexpr std::size_t W = B::size;
+    const Real dt = Real(dt_d);
+    const std::size_t n = s.n, batches = n / W;
+    const auto load_b = [](const AlignedVector<Real>& f, std::size_t i) { return B::load_unaligned(f.data() + i); };
+    const auto store_b = [](AlignedVector<Real>& f, std::size_t i, const B& v) { v.store_unaligned(f.data() + i); };
+    const auto load_s = [](const AlignedVector<Real>& f, std::size_t i) { return f[i]; };
+    const auto store_s = [](AlignedVector<Real>& f, std::size_t i, Real v) { f[i] = v; };
+    long long bad = 0;
+#pragma omp parallel for schedule(static) reduction(+ : bad)
+    for (long long q = 0; q < (long long)batches; ++q)
+      bad += mid_state_at<B>(s, std::size_t(q) * W, dt, load_b, store_b) ? 0 : 1;
+    for (std::size_t i = batches * W; i < n; ++i) bad += mid_state_at<Real>(s, i, dt, load_s, store_s) ? 0 : 1;
+    if (bad > 0)
       throw Diverged("fixed-point iteration " + std::to_string(it) + " left the mid-point rule's domain (" +
                      Rule::scheme + ": the mid-point density is not positive)");
   }
 
-  ResidualStats residuals(const State<Real, Dim>& s, double dt) {
+  // The mid state of particles [i, i + lanes of T); false if it does not exist for one of them.
+  template <class T, class Load, class Store>
+  bool mid_state_at(const State<Real, Dim>& s, std::size_t i, Real dt, const Load& load, const Store& store) {
+    const T rho = load(s.rho, i), rho1 = rho + T(dt) * load(d_, i);
+    const T rho_mid = Rule::density(rho, rho1);
+    store(rho_mid_, i, rho_mid);
+    store(p_mid_, i, Rule::pressure(eos_, rho, rho1));
+    store(vol_, i, load(s.m, i) / rho_mid);
+    const T half(Real(0.5) * dt);
+    for (int k = 0; k < Dim; ++k) {
+      const T u_mid = load(s.u[k], i) + half * load(a_[k], i);
+      store(u_mid_[k], i, u_mid);
+      if (cfg_.positions == MidPositions::mid) store(x_mid_[k], i, load(s.x[k], i) + half * u_mid);
+    }
+    return all_of(Rule::defined(rho, rho1));
+  }
+
+  // One pass after the sweep: the rates a*, d* of the mid state, its powers, and the residuals.
+  ResidualStats rates_and_residuals(const State<Real, Dim>& s, double dt, Powers& powers) {
     const double wa = dt / double(eos_.c0), wd = dt / double(eos_.rho0);
     const std::size_t n = s.n;
-    const auto power = deterministic_sums<1>(n, [&](std::size_t i) {
+    const auto sums = deterministic_sums<4>(n, [&](std::size_t i) {
+      model_rates(work_, rho_mid_, i, a_star_, d_star_);
+      const std::array<double, 2> pw = particle_powers(work_, u_mid_, vol_, p_mid_, i);
       double r2 = 0, ua = 0;
       for (int k = 0; k < Dim; ++k) {
         const double da = double(a_star_[k][i]) - double(a_[k][i]);
@@ -157,8 +176,13 @@ class ImpIntegrator final : public Integrator<Real, Dim> {
       r2 += wd * wd * dd * dd;
       resid_[i] = Real(std::sqrt(r2));
       const double rm = double(rho_mid_[i]);
-      return std::array<double, 1>{double(s.m[i]) * (std::fabs(ua) + std::fabs(double(p_mid_[i]) / (rm * rm) * dd))};
+      return std::array<double, 4>{pw[0], pw[1],
+                                   double(s.m[i]) * (std::fabs(ua) + std::fabs(double(p_mid_[i]) / (rm * rm) * dd)),
+                                   std::isfinite(resid_[i]) ? 0.0 : 1.0};
     });
+    powers = {sums[0], sums[1]};
+    const std::array<double, 1> power{sums[2]};
+    const bool all_finite = sums[3] == 0;
     ResidualStats r;
     r.power = dt * power[0] / cfg_.energy_scale;
     if (n == 0) return r;
@@ -167,9 +191,8 @@ class ImpIntegrator final : public Integrator<Real, Dim> {
     std::nth_element(sorted_.begin(), sorted_.begin() + long(rank), sorted_.end());
     r.p95 = double(sorted_[rank]);
     r.max = double(*std::max_element(sorted_.begin() + long(rank), sorted_.end()));
-    // NaN never compares, so look for it explicitly.
-    for (std::size_t i = 0; i < n && std::isfinite(r.max); ++i)
-      if (!std::isfinite(resid_[i])) r.max = std::numeric_limits<double>::quiet_NaN();
+    // NaN never compares (the selection above may hide it), so it was counted explicitly.
+    if (!all_finite) r.max = r.p95 = std::numeric_limits<double>::quiet_NaN();
     return r;
   }
 

@@ -1,7 +1,10 @@
 #pragma once
 // The mid-point rules of the IMP step: how rho_mid and p_mid follow from rho_n and rho_{n+1}.
-// This is the only place where the old and the new IMP differ.
+// This is the only place where the old and the new IMP differ. Written for any value type T (a
+// Real or an xsimd batch: the IMP evaluates them a batch of particles at a time).
 #include <cmath>
+
+#include "impsph/simd_math.hpp"
 
 namespace impsph {
 
@@ -10,16 +13,16 @@ namespace impsph {
 struct ArithmeticMidpoint {
   static constexpr const char* scheme = "imp-arithmetic";
   // The mid state exists while rho_mid > 0 (an iterate's rho_n+1 may dip below zero).
-  template <class Real>
-  static bool defined(Real rho_n, Real rho_n1) {
-    return rho_n + rho_n1 > Real(0) && std::isfinite(rho_n1);
+  template <class T>
+  static auto defined(const T& rho_n, const T& rho_n1) {
+    return (rho_n + rho_n1 > T(0)) && finite_of(rho_n1);
   }
-  template <class Real>
-  static Real density(Real rho_n, Real rho_n1) {
-    return Real(0.5) * (rho_n + rho_n1);
+  template <class T>
+  static T density(const T& rho_n, const T& rho_n1) {
+    return T(0.5) * (rho_n + rho_n1);
   }
-  template <class Eos, class Real>
-  static Real pressure(const Eos& eos, Real rho_n, Real rho_n1) {
+  template <class Eos, class T>
+  static T pressure(const Eos& eos, const T& rho_n, const T& rho_n1) {
     return eos.pressure(density(rho_n, rho_n1));
   }
 };
@@ -30,16 +33,16 @@ struct ArithmeticMidpoint {
 struct GeometricMidpoint {
   static constexpr const char* scheme = "imp-geometric";
   // sqrt(rho_n rho_n+1) and log(rho_n+1 / rho_n) need rho_n+1 > 0.
-  template <class Real>
-  static bool defined(Real, Real rho_n1) {
-    return rho_n1 > Real(0) && std::isfinite(rho_n1);
+  template <class T>
+  static auto defined(const T&, const T& rho_n1) {
+    return (rho_n1 > T(0)) && finite_of(rho_n1);
   }
-  template <class Real>
-  static Real density(Real rho_n, Real rho_n1) {
-    return std::sqrt(rho_n * rho_n1);
+  template <class T>
+  static T density(const T& rho_n, const T& rho_n1) {
+    return sqrt_of(rho_n * rho_n1);
   }
-  template <class Eos, class Real>
-  static Real pressure(const Eos& eos, Real rho_n, Real rho_n1) {
+  template <class Eos, class T>
+  static T pressure(const Eos& eos, const T& rho_n, const T& rho_n1) {
     return eos.energy_consistent_pressure(rho_n, rho_n1);
   }
 };

@@ -71,7 +71,8 @@ class Neighbourhood {
     in.vol = const_cast<Real*>(vol.data());
     in.p = const_cast<Real*>(p.data());
     out.div = div.data();
-    grad_div(SimdPath{}, *cells_, kernel_, in, out);
+    // The integrators check their states themselves (every mid state and every step end).
+    grad_div(SimdPath{}, *cells_, kernel_, in, out, InputCheck::structure);
     ++sweeps_;
   }
 

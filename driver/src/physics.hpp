@@ -54,23 +54,35 @@ struct RateWork {
   }
 };
 
-// a = -<grad p>/rho_eff, d = -rho_eff <div u>, and the powers, with V = vol.
-// rho_eff and vol must belong together (vol = m / rho_eff); the IMP passes its mid-point values.
+// The model's rates from the operators at particle i: du/dt = -<grad p>/rho, drho/dt = -rho <div u>.
 template <class Real, int Dim>
-Powers pressure_rates(Neighbourhood<Real, Dim>& nb, Vectors<Real, Dim>& x, const Vectors<Real, Dim>& u, const AlignedVector<Real>& rho_eff,
-                      const AlignedVector<Real>& vol, const AlignedVector<Real>& p, RateWork<Real, Dim>& w,
-                      Vectors<Real, Dim>& a, AlignedVector<Real>& d) {
+inline void model_rates(const RateWork<Real, Dim>& w, const AlignedVector<Real>& rho, std::size_t i,
+                        Vectors<Real, Dim>& a, AlignedVector<Real>& d) {
+  for (int k = 0; k < Dim; ++k) a[k][i] = -w.grad[k][i] / rho[i];
+  d[i] = -rho[i] * w.div[i];
+}
+
+// Particle i's share of the kinetic and compression powers: -V <grad p>.u and -V p <div u>.
+template <class Real, int Dim>
+inline std::array<double, 2> particle_powers(const RateWork<Real, Dim>& w, const Vectors<Real, Dim>& u,
+                                             const AlignedVector<Real>& vol, const AlignedVector<Real>& p,
+                                             std::size_t i) {
+  double gu = 0;
+  for (int k = 0; k < Dim; ++k) gu += double(w.grad[k][i]) * double(u[k][i]);
+  return {-double(vol[i]) * gu, -double(vol[i]) * double(p[i]) * double(w.div[i])};
+}
+
+// a, d and the powers at a state (x, u, rho_eff, p, vol = m / rho_eff). The IMP passes its
+// mid-point values and fuses the same per-particle pieces with its residual instead.
+template <class Real, int Dim>
+Powers pressure_rates(Neighbourhood<Real, Dim>& nb, Vectors<Real, Dim>& x, const Vectors<Real, Dim>& u,
+                      const AlignedVector<Real>& rho_eff, const AlignedVector<Real>& vol,
+                      const AlignedVector<Real>& p, RateWork<Real, Dim>& w, Vectors<Real, Dim>& a,
+                      AlignedVector<Real>& d) {
   nb.sweep(x, u, vol, p, w.grad, w.div);
-  const std::size_t n = rho_eff.size();
-#pragma omp parallel for schedule(static)
-  for (std::size_t i = 0; i < n; ++i) {
-    for (int k = 0; k < Dim; ++k) a[k][i] = -w.grad[k][i] / rho_eff[i];
-    d[i] = -rho_eff[i] * w.div[i];
-  }
-  const auto s = deterministic_sums<2>(n, [&](std::size_t i) {
-    double gu = 0;
-    for (int k = 0; k < Dim; ++k) gu += double(w.grad[k][i]) * double(u[k][i]);
-    return std::array<double, 2>{-double(vol[i]) * gu, -double(vol[i]) * double(p[i]) * double(w.div[i])};
+  const auto s = deterministic_sums<2>(rho_eff.size(), [&](std::size_t i) {
+    model_rates(w, rho_eff, i, a, d);
+    return particle_powers(w, u, vol, p, i);
   });
   return {s[0], s[1]};
 }

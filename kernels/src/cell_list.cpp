@@ -159,6 +159,17 @@ void CellList<Real, Dim>::sort(ParticleView<Real, Dim>& view) {
   perm_.resize(n_total_);
   counting_sort(0, n_owned_, owned_start_);
   counting_sort(n_owned_, n_total_, ghost_start_);
+  // Within a cell, by x (ties by index: deterministic). A row of cells along x is then sorted
+  // by x as a whole, which lets the sweep clip each candidate range to |x_j - x_i| < radius+skin.
+  const Real* x0 = x[0];
+  const auto by_x = [x0](std::size_t a, std::size_t b) { return x0[a] < x0[b] || (x0[a] == x0[b] && a < b); };
+  const long long cells = (long long)num_cells_;
+#pragma omp parallel for schedule(dynamic, 256)
+  for (long long c = 0; c < cells; ++c) {
+    std::sort(perm_.begin() + long(owned_start_[c]), perm_.begin() + long(owned_start_[c + 1]), by_x);
+    std::sort(perm_.begin() + long(n_owned_ + ghost_start_[c]), perm_.begin() + long(n_owned_ + ghost_start_[c + 1]),
+              by_x);
+  }
 
   cell_of_.resize(n_total_);
   for (std::size_t i = 0; i < n_total_; ++i) cell_of_[i] = cell[perm_[i]];

@@ -94,7 +94,8 @@ template <class Real, int Dim>
 PositionArrays<Real, Dim> checked_inputs(const char* op, const CellList<Real, Dim>& cells,
                                             const WendlandC2<Real, Dim>& kernel,
                                             const ParticleView<Real, Dim>& in, bool need_p, bool need_u,
-                                            const RateView<Real, Dim>& out, bool need_grad, bool need_div) {
+                                            const RateView<Real, Dim>& out, bool need_grad, bool need_div,
+                                            InputCheck check) {
   auto fail = [&](const std::string& why) { throw std::invalid_argument(std::string(op) + ": " + why); };
   if (in.n_total != cells.n_total() || in.n_owned != cells.n_owned())
     fail("the view has " + std::to_string(in.n_owned) + " owned / " + std::to_string(in.n_total) +
@@ -114,6 +115,7 @@ PositionArrays<Real, Dim> checked_inputs(const char* op, const CellList<Real, Di
   if (!in.vol) fail("volume field is null (set vol = m / rho)");
   if (need_p && !in.p) fail("pressure field is null");
   if (need_div && !out.div && in.n_owned) fail("divergence output is null");
+  if (check == InputCheck::structure) return x;
   // Non-finite input would come out as silent garbage: find it (one cheap pass) and name it.
   const long long n = (long long)in.n_total;
   long long bad = -1;
@@ -160,24 +162,24 @@ std::array<const Real*, Dim> const_ptrs(const std::array<Real*, Dim>& a) {
 
 template <class Real, int Dim, class Path>
 void gradient(Path path, const CellList<Real, Dim>& cells, const WendlandC2<Real, Dim>& kernel,
-              const ParticleView<Real, Dim>& in, const RateView<Real, Dim>& out) {
-  const auto x = checked_inputs("gradient", cells, kernel, in, true, false, out, true, false);
+              const ParticleView<Real, Dim>& in, const RateView<Real, Dim>& out, InputCheck check) {
+  const auto x = checked_inputs("gradient", cells, kernel, in, true, false, out, true, false, check);
   if (in.n_owned == 0) return;
   run(path, cells, kernel, x, GradientEvaluator<Real, Dim>{in.vol, in.p, out.grad});
 }
 
 template <class Real, int Dim, class Path>
 void divergence(Path path, const CellList<Real, Dim>& cells, const WendlandC2<Real, Dim>& kernel,
-                const ParticleView<Real, Dim>& in, const RateView<Real, Dim>& out) {
-  const auto x = checked_inputs("divergence", cells, kernel, in, false, true, out, false, true);
+                const ParticleView<Real, Dim>& in, const RateView<Real, Dim>& out, InputCheck check) {
+  const auto x = checked_inputs("divergence", cells, kernel, in, false, true, out, false, true, check);
   if (in.n_owned == 0) return;
   run(path, cells, kernel, x, DivergenceEvaluator<Real, Dim>{in.vol, const_ptrs<Real, Dim>(in.u), out.div});
 }
 
 template <class Real, int Dim, class Path>
 void grad_div(Path path, const CellList<Real, Dim>& cells, const WendlandC2<Real, Dim>& kernel,
-              const ParticleView<Real, Dim>& in, const RateView<Real, Dim>& out) {
-  const auto x = checked_inputs("grad_div", cells, kernel, in, true, true, out, true, true);
+              const ParticleView<Real, Dim>& in, const RateView<Real, Dim>& out, InputCheck check) {
+  const auto x = checked_inputs("grad_div", cells, kernel, in, true, true, out, true, true, check);
   if (in.n_owned == 0) return;
   run(path, cells, kernel, x,
       GradDivEvaluator<Real, Dim>{in.vol, in.p, const_ptrs<Real, Dim>(in.u), out.grad, out.div});
@@ -214,11 +216,11 @@ std::size_t simd_width() {
 
 #define IMPSPH_OPERATORS(REAL, DIM, PATH)                                                          \
   template void gradient(PATH, const CellList<REAL, DIM>&, const WendlandC2<REAL, DIM>&,          \
-                         const ParticleView<REAL, DIM>&, const RateView<REAL, DIM>&);              \
+                         const ParticleView<REAL, DIM>&, const RateView<REAL, DIM>&, InputCheck);  \
   template void divergence(PATH, const CellList<REAL, DIM>&, const WendlandC2<REAL, DIM>&,        \
-                           const ParticleView<REAL, DIM>&, const RateView<REAL, DIM>&);            \
+                           const ParticleView<REAL, DIM>&, const RateView<REAL, DIM>&, InputCheck); \
   template void grad_div(PATH, const CellList<REAL, DIM>&, const WendlandC2<REAL, DIM>&,          \
-                         const ParticleView<REAL, DIM>&, const RateView<REAL, DIM>&);
+                         const ParticleView<REAL, DIM>&, const RateView<REAL, DIM>&, InputCheck);
 
 #define IMPSPH_OPERATORS_PATHS(REAL, DIM) \
   IMPSPH_OPERATORS(REAL, DIM, ScalarPath) \

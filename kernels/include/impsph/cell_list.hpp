@@ -5,10 +5,13 @@
 // reorders the view's fields into cell order, so a cell is a contiguous index range and a row of
 // neighbouring cells along x is one range too: the inner loop reads j contiguously, no gathers.
 // Owned particles stay in [0, n_owned) and ghosts in [n_owned, n_total); each is sorted on its
-// own, so a cell has one owned and one ghost range. permutation()[new] = old lets a host map back.
+// own, so a cell has one owned and one ghost range. Within a cell particles are ordered by x, so
+// every candidate range is sorted by x too and clip() can cut it to the slab that can hold
+// neighbours. permutation()[new] = old lets a host map back.
 //
 // The list stays valid while every particle has moved less than skin/2 from where it was at
 // sort(): then all pairs closer than radius are among the candidates. still_valid() checks that.
+#include <algorithm>
 #include <array>
 #include <cstddef>
 #include <cstdint>
@@ -74,6 +77,30 @@ class CellList {
 
   // Candidate ranges for the particles of one cell (cleared and refilled).
   void candidate_ranges(std::size_t cell, std::vector<Range>& out) const;
+
+  // Clipping a candidate range to the particles whose x at the last sort lies within
+  // radius + skin of particle i's (minus the range's shift): every particle that can be within
+  // radius of i now, since both moved less than skin/2. Particles of a cell come in increasing x,
+  // so a Clipper walks the bounds forward through the cell instead of searching for them.
+  class Clipper {
+   public:
+    Clipper(const CellList& cells, const Range& r)
+        : xr_(cells.x_ref_[0].data()), reach_(cells.opt_.radius + cells.opt_.skin), r_(r), b_(r.begin), e_(r.begin) {}
+    // Bounds for particle i; i must not decrease in x between calls.
+    std::pair<std::size_t, std::size_t> operator()(std::size_t i) {
+      const Real xi = xr_[i] - r_.shift[0];
+      while (b_ < r_.end && xr_[b_] < xi - reach_) ++b_;
+      if (e_ < b_) e_ = b_;
+      while (e_ < r_.end && xr_[e_] <= xi + reach_) ++e_;
+      return {b_, e_};
+    }
+
+   private:
+    const Real* xr_;
+    Real reach_;
+    Range r_;
+    std::size_t b_, e_;
+  };
 
   std::size_t num_cells() const { return num_cells_; }
   std::pair<std::size_t, std::size_t> owned_particles(std::size_t cell) const {

@@ -17,20 +17,28 @@ namespace impsph {
 struct ScalarPath {};
 struct SimdPath {};
 
+// What the operators verify before a sweep. full: sizes, pointers and that every input value is
+// finite (volumes positive), naming the first bad particle; structure: sizes and pointers only,
+// for callers that guarantee finite inputs themselves (one pass over the inputs saved).
+enum class InputCheck { full, structure };
+
 // <grad p>: reads x, vol, p.
 template <class Real, int Dim, class Path>
 void gradient(Path, const CellList<Real, Dim>& cells, const WendlandC2<Real, Dim>& kernel,
-              const ParticleView<Real, Dim>& in, const RateView<Real, Dim>& out);
+              const ParticleView<Real, Dim>& in, const RateView<Real, Dim>& out,
+              InputCheck check = InputCheck::full);
 
 // <div u>: reads x, vol, u.
 template <class Real, int Dim, class Path>
 void divergence(Path, const CellList<Real, Dim>& cells, const WendlandC2<Real, Dim>& kernel,
-                const ParticleView<Real, Dim>& in, const RateView<Real, Dim>& out);
+                const ParticleView<Real, Dim>& in, const RateView<Real, Dim>& out,
+                InputCheck check = InputCheck::full);
 
 // Both from one neighbour sweep: reads x, vol, p, u.
 template <class Real, int Dim, class Path>
 void grad_div(Path, const CellList<Real, Dim>& cells, const WendlandC2<Real, Dim>& kernel,
-              const ParticleView<Real, Dim>& in, const RateView<Real, Dim>& out);
+              const ParticleView<Real, Dim>& in, const RateView<Real, Dim>& out,
+              InputCheck check = InputCheck::full);
 
 // SIMD architecture used by SimdPath: "avx512", "avx2+fma", "sse2" (x86-64) or the build's
 // default arch elsewhere. The best one the CPU supports is chosen unless the environment variable

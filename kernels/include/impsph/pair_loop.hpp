@@ -71,20 +71,26 @@ void sweep_scalar(const CellList<Real, Dim>& cells, const Kernel& kernel,
   {
     std::vector<CellRange<Real, Dim>> ranges;
     ranges.reserve(cells.max_ranges());
+    std::vector<typename CellList<Real, Dim>::Clipper> clippers;
+    clippers.reserve(cells.max_ranges());
 #pragma omp for schedule(dynamic, 16)
     for (long long c = 0; c < ncells; ++c) {
       const auto [ib, ie] = cells.owned_particles(std::size_t(c));
       if (ib == ie) continue;
       cells.candidate_ranges(std::size_t(c), ranges);
+      clippers.clear();
+      for (const auto& r : ranges) clippers.emplace_back(cells, r);
       const auto cf = ev.centre_fields();
       for (std::size_t i = ib; i < ie; ++i) {
         std::array<Real, Evaluator::n_centre> ci;
         for (int k = 0; k < Evaluator::n_centre; ++k) ci[k] = cf[k][i];
         std::array<Real, Evaluator::n_acc> acc{};
-        for (const auto& r : ranges) {
+        for (std::size_t k = 0; k < ranges.size(); ++k) {
+          const auto& r = ranges[k];
           std::array<Real, Dim> xi;
           for (int d = 0; d < Dim; ++d) xi[d] = x[d][i] - r.shift[d];
-          detail::scalar_range<Real, Dim>(kernel, x, xi, ci, ev, r.begin, r.end, acc);
+          const auto [jb, je] = clippers[k](i);
+          detail::scalar_range<Real, Dim>(kernel, x, xi, ci, ev, jb, je, acc);
         }
         ev.finish(i, acc);
       }
@@ -119,11 +125,15 @@ void SimdSweep::operator()(Arch, const CellList<Real, Dim>& cells, const Kernel&
   {
     std::vector<CellRange<Real, Dim>> ranges;
     ranges.reserve(cells.max_ranges());
+    std::vector<typename CellList<Real, Dim>::Clipper> clippers;
+    clippers.reserve(cells.max_ranges());
 #pragma omp for schedule(dynamic, 16)
     for (long long c = 0; c < ncells; ++c) {
       const auto [ib, ie] = cells.owned_particles(std::size_t(c));
       if (ib == ie) continue;
       cells.candidate_ranges(std::size_t(c), ranges);
+      clippers.clear();
+      for (const auto& r : ranges) clippers.emplace_back(cells, r);
       const auto cf = ev.centre_fields();
       for (std::size_t i = ib; i < ie; ++i) {
         std::array<B, NC> ci;
@@ -135,25 +145,27 @@ void SimdSweep::operator()(Arch, const CellList<Real, Dim>& cells, const Kernel&
         std::array<B, NA> acc;
         acc.fill(B(Real(0)));
         std::array<Real, NA> tail{};
-        for (const auto& r : ranges) {
+        for (std::size_t k = 0; k < ranges.size(); ++k) {
+          const auto& r = ranges[k];
           std::array<B, Dim> xi;
           std::array<Real, Dim> xi_s;
           for (int d = 0; d < Dim; ++d) {
             xi_s[d] = x[d][i] - r.shift[d];
             xi[d] = B(xi_s[d]);
           }
-          std::size_t j = r.begin;
-          for (; j + W <= r.end; j += W)
+          const auto [jb, je] = clippers[k](i);
+          std::size_t j = jb;
+          for (; j + W <= je; j += W)
             detail::interact<Real, Dim>(kernel, x, xi, ci, ev, load, j, acc, r2max, all_lanes);
-          if (j == r.end) continue;
-          if (r.end >= W) {
+          if (j == je) continue;
+          if (je >= W) {
             // Last W particles of the range; lanes before j were done above or lie before the
             // range, and are masked off.
-            const std::size_t j0 = r.end - W;
+            const std::size_t j0 = je - W;
             const auto todo = lanes >= B(Real(j - j0));
             detail::interact<Real, Dim>(kernel, x, xi, ci, ev, load, j0, acc, r2max, todo);
           } else {
-            detail::scalar_range<Real, Dim>(kernel, x, xi_s, ci_s, ev, j, r.end, tail);
+            detail::scalar_range<Real, Dim>(kernel, x, xi_s, ci_s, ev, j, je, tail);
           }
         }
         std::array<Real, NA> out;

@@ -31,4 +31,48 @@ T lane_sum(const xsimd::batch<T, A>& x) {
   return xsimd::hadd(x);
 }
 
+inline float abs_of(float x) { return std::fabs(x); }
+inline double abs_of(double x) { return std::fabs(x); }
+template <class T, class A>
+xsimd::batch<T, A> abs_of(const xsimd::batch<T, A>& x) {
+  return xsimd::abs(x);
+}
+
+inline float log1p_of(float x) { return std::log1p(x); }
+inline double log1p_of(double x) { return std::log1p(x); }
+template <class T, class A>
+xsimd::batch<T, A> log1p_of(const xsimd::batch<T, A>& x) {
+  return xsimd::log1p(x);
+}
+
+inline bool finite_of(float x) { return std::isfinite(x); }
+inline bool finite_of(double x) { return std::isfinite(x); }
+template <class T, class A>
+xsimd::batch_bool<T, A> finite_of(const xsimd::batch<T, A>& x) {
+  return xsimd::isfinite(x);
+}
+
+// cond ? a : b, lane by lane for batches.
+template <class T>
+T select_of(bool cond, const T& a, const T& b) {
+  return cond ? a : b;
+}
+template <class T, class A>
+xsimd::batch<T, A> select_of(const xsimd::batch_bool<T, A>& cond, const xsimd::batch<T, A>& a,
+                             const xsimd::batch<T, A>& b) {
+  return xsimd::select(cond, a, b);
+}
+
+inline bool all_of(bool b) { return b; }
+template <class T, class A>
+bool all_of(const xsimd::batch_bool<T, A>& b) {
+  return xsimd::all(b);
+}
+
+inline bool any_of(bool b) { return b; }
+template <class T, class A>
+bool any_of(const xsimd::batch_bool<T, A>& b) {
+  return xsimd::any(b);
+}
+
 }  // namespace impsph
