@@ -10,9 +10,9 @@ set_target_properties(kernels PROPERTIES OUTPUT_NAME impsph_kernels EXPORT_NAME 
 if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
   set(IMPSPH_SIMD_X86 1)
   target_sources(kernels PRIVATE src/sweep_avx512.cpp src/sweep_avx2.cpp src/sweep_sse2.cpp)
-  # GCC 12's AVX-512 intrinsic headers trip -Wmaybe-uninitialized inside xsimd.
+  # GCC 12's AVX-512 intrinsic headers trip -W(maybe-)uninitialized inside xsimd.
   set_source_files_properties(src/sweep_avx512.cpp PROPERTIES COMPILE_OPTIONS
-    "-mavx512f;-mavx512cd;-mavx512dq;-mavx512bw;-mavx2;-mfma;-Wno-maybe-uninitialized")
+    "-mavx512f;-mavx512cd;-mavx512dq;-mavx512bw;-mavx2;-mfma;-Wno-maybe-uninitialized;-Wno-uninitialized")
   set_source_files_properties(src/sweep_avx2.cpp PROPERTIES COMPILE_OPTIONS "-mavx2;-mfma")
 else()
   set(IMPSPH_SIMD_X86 0)
