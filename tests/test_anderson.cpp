@@ -88,6 +88,7 @@ TEST(Anderson, ReachesToleranceWhereRelaxationCannotAtCfl10) {
   RunConfig c = base(10.0, Solver::anderson);
   c.nx = 40;
   c.positions = MidPositions::start;
+  c.anderson_depth = 20;  // at this coarse resolution depth 10 needs up to ~175 sweeps
   c.tol = 1e-6;
   c.max_iters = 160;
   Stepper<double, 2> anderson(c);

@@ -89,20 +89,26 @@ class Anderson {
     const std::array<double, K> w = weights(wa, wd);
     const int slot = head_;
     const bool push = have_prev_;
-    // One pass: f_k, G_k (scaled), the new difference column, and the previous iterate.
-#pragma omp parallel for schedule(static)
-    for (std::size_t i = 0; i < n_; ++i) {
-      for (int c = 0; c < K; ++c) {
-        const double z = (c < Dim ? double(a[c][i]) : double(d[i])) * w[c];
-        const double g = (c < Dim ? double(a_star[c][i]) : double(d_star[i])) * w[c];
-        const double f = g - z;
+    // One pass per component: f_k, G_k (scaled), the new difference column, the previous iterate.
+    for (int c = 0; c < K; ++c) {
+      const Real* zc = c < Dim ? a[c].data() : d.data();
+      const Real* gc = c < Dim ? a_star[c].data() : d_star.data();
+      Real* fp = f_prev_[c].data();
+      Real* gp = g_prev_[c].data();
+      Real* zp = z_prev_[c].data();
+      Real* df = dF_[slot][c].data();
+      Real* dg = dG_[slot][c].data();
+      const double wc = w[c];
+#pragma omp parallel for simd schedule(static)
+      for (std::size_t i = 0; i < n_; ++i) {
+        const double z = double(zc[i]) * wc, g = double(gc[i]) * wc, f = g - z;
         if (push) {
-          dF_[slot][c][i] = Real(f - double(f_prev_[c][i]));
-          dG_[slot][c][i] = Real(g - double(g_prev_[c][i]));
+          df[i] = Real(f - double(fp[i]));
+          dg[i] = Real(g - double(gp[i]));
         }
-        f_prev_[c][i] = Real(f);
-        g_prev_[c][i] = Real(g);
-        z_prev_[c][i] = Real(z);
+        fp[i] = Real(f);
+        gp[i] = Real(g);
+        zp[i] = Real(z);
       }
     }
     if (push) {
@@ -167,31 +173,40 @@ class Anderson {
     return c;
   }
 
-  // dots = [dF_j . dF_slot (if push), dF_j . f (j in cols), f . f], in fixed chunks.
+  static constexpr std::size_t chunk = 2048;  // particles per block: the block's columns stay in cache
+
+  // dots = [dF_j . dF_slot (if push), dF_j . f (j in cols), f . f], summed block by block in a
+  // fixed order (thread-count independent); within a block one column at a time, so every inner
+  // loop is a plain dot product the compiler vectorises.
   std::vector<double> multi_dot(int nc, bool push, int slot, const std::vector<int>& cols) const {
     const int nd = (push ? 2 * nc : nc) + 1;
-    const std::size_t chunk = 2048;
     const long long nchunks = (long long)((n_ + chunk - 1) / chunk);
     std::vector<double> part(std::size_t(nchunks) * std::size_t(nd), 0.0);
 #pragma omp parallel for schedule(static)
     for (long long ch = 0; ch < nchunks; ++ch) {
       double* s = &part[std::size_t(ch) * std::size_t(nd)];
-      const std::size_t end = std::min(n_, std::size_t(ch + 1) * chunk);
-      for (std::size_t i = std::size_t(ch) * chunk; i < end; ++i)
-        for (int c = 0; c < K; ++c) {
-          const double f = f_prev_[c][i];
-          for (int j = 0; j < nc; ++j) {
-            const double fj = dF_[std::size_t(cols[std::size_t(j)])][c][i];
-            if (push) s[j] += fj * double(dF_[std::size_t(slot)][c][i]);
-            s[(push ? nc : 0) + j] += fj * f;
-          }
-          s[nd - 1] += f * f;
+      const std::size_t i0 = std::size_t(ch) * chunk, len = std::min(n_, i0 + chunk) - i0;
+      for (int c = 0; c < K; ++c) {
+        const Real* f = f_prev_[c].data() + i0;
+        s[nd - 1] += dot(f, f, len);
+        for (int j = 0; j < nc; ++j) {
+          const Real* fj = dF_[std::size_t(cols[std::size_t(j)])][c].data() + i0;
+          if (push) s[j] += dot(fj, dF_[std::size_t(slot)][c].data() + i0, len);
+          s[(push ? nc : 0) + j] += dot(fj, f, len);
         }
+      }
     }
     std::vector<double> total(std::size_t(nd), 0.0);
     for (long long ch = 0; ch < nchunks; ++ch)
       for (int k = 0; k < nd; ++k) total[std::size_t(k)] += part[std::size_t(ch) * std::size_t(nd) + std::size_t(k)];
     return total;
+  }
+
+  static double dot(const Real* a, const Real* b, std::size_t n) {
+    double s = 0;
+#pragma omp simd reduction(+ : s)
+    for (std::size_t i = 0; i < n; ++i) s += double(a[i]) * double(b[i]);
+    return s;
   }
 
   // Least squares through the Jacobi-scaled normal equations; drops the oldest columns while
@@ -224,9 +239,12 @@ class Anderson {
   }
 
   void copy_block(const Block& from, Block& to) const {
-#pragma omp parallel for schedule(static)
-    for (std::size_t i = 0; i < n_; ++i)
-      for (int c = 0; c < K; ++c) to[c][i] = from[c][i];
+    for (int c = 0; c < K; ++c) {
+      const Real* src = from[c].data();
+      Real* dst = to[c].data();
+#pragma omp parallel for simd schedule(static)
+      for (std::size_t i = 0; i < n_; ++i) dst[i] = src[i];
+    }
   }
 
   // z = z_best + beta f_best: a damped plain step from the best iterate.
@@ -242,26 +260,34 @@ class Anderson {
       }
   }
 
-  // z_k+1 = G_k - dG gamma - (1 - beta)(f_k - dF gamma), unscaled back into a, d.
+  // z_k+1 = G_k - dG gamma - (1 - beta)(f_k - dF gamma), unscaled back into a, d; block by block,
+  // one column at a time (axpy loops the compiler vectorises).
   void next_iterate(Vectors<Real, Dim>& a, AlignedVector<Real>& d, const std::array<double, K>& w,
                     const std::vector<int>& cols, const std::vector<double>& gamma) {
     const int nc = int(cols.size());
     const double keep = 1.0 - step_beta_;
+    const long long nchunks = (long long)((n_ + chunk - 1) / chunk);
 #pragma omp parallel for schedule(static)
-    for (std::size_t i = 0; i < n_; ++i)
+    for (long long ch = 0; ch < nchunks; ++ch) {
+      const std::size_t i0 = std::size_t(ch) * chunk, len = std::min(n_, i0 + chunk) - i0;
+      double z[chunk];
       for (int c = 0; c < K; ++c) {
-        double g = g_prev_[c][i], f = f_prev_[c][i];
+        const Real* g = g_prev_[c].data() + i0;
+        const Real* f = f_prev_[c].data() + i0;
+        for (std::size_t i = 0; i < len; ++i) z[i] = double(g[i]) - keep * double(f[i]);
         for (int j = 0; j < nc; ++j) {
           const std::size_t col = std::size_t(cols[std::size_t(j)]);
-          g -= gamma[std::size_t(j)] * double(dG_[col][c][i]);
-          f -= gamma[std::size_t(j)] * double(dF_[col][c][i]);
+          const Real* dg = dG_[col][c].data() + i0;
+          const Real* df = dF_[col][c].data() + i0;
+          const double gj = gamma[std::size_t(j)];
+#pragma omp simd
+          for (std::size_t i = 0; i < len; ++i) z[i] -= gj * (double(dg[i]) - keep * double(df[i]));
         }
-        const double z = g - keep * f;
-        if (c < Dim)
-          a[c][i] = Real(z / w[c]);
-        else
-          d[i] = Real(z / w[c]);
+        Real* out = (c < Dim ? a[c].data() : d.data()) + i0;
+        const double inv_w = 1.0 / w[c];
+        for (std::size_t i = 0; i < len; ++i) out[i] = Real(z[i] * inv_w);
       }
+    }
   }
 
   // Halve the step back towards z_k until every particle's mid state exists; after 30 halvings

@@ -35,7 +35,7 @@ struct RunConfig {
   double tol_max = -1;   // on the largest per-particle residual (-1: 100 tol)
   double tol_power = std::numeric_limits<double>::infinity();  // on the power residual (inf: off)
   int max_iters = 50;
-  int anderson_depth = 20;
+  int anderson_depth = 10;
   double anderson_damping = 0.5;
 
   // Neighbour search.
