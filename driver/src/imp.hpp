@@ -57,10 +57,12 @@ class ImpIntegrator final : public Integrator<Real, Dim> {
     const long sweeps0 = nb_.sweeps(), sorts0 = nb_.sorts();
     double f = cfg_.alpha;
     double prev = std::numeric_limits<double>::infinity();
+    double pending_relax = -1;  // relaxation factor still to apply to (a, d), or -1
     if (anderson_) anderson_->reset();
     const AndersonStats before = anderson_ ? anderson_->stats() : AndersonStats{};
     for (int it = 0; it < cfg_.max_iters; ++it) {
-      build_mid_state(s, dt, it);
+      build_mid_state(s, dt, it, pending_relax);
+      pending_relax = -1;
       auto& xs = cfg_.positions == MidPositions::mid ? x_mid_ : s.x;
       nb_.prepare(xs);
       nb_.sweep(xs, u_mid_, vol_, p_mid_, work_.grad, work_.div);
@@ -93,10 +95,11 @@ class ImpIntegrator final : public Integrator<Real, Dim> {
       } else {
         if (cfg_.relax == Relaxation::automatic && it > 0 && r.p95 > cfg_.mindec * prev)
           f = cfg_.inc + (1 - cfg_.inc) * f;
-        relax(Real(f));
+        pending_relax = f;  // applied while the next mid state is built
       }
       prev = r.p95;
     }
+    if (pending_relax >= 0) relax(Real(pending_relax));  // the last update of an unconverged step
     rep.relax_factor = anderson_ ? 0.0 : f;
     // Unconverged Anderson: its next iterate is an extrapolation nobody evaluated; the best
     // evaluated guess is the one with a known (smallest) residual.
@@ -123,7 +126,8 @@ class ImpIntegrator final : public Integrator<Real, Dim> {
   // u_mid = u_n + dt/2 a, rho_n+1 = rho_n + dt d, the rule's rho_mid and p_mid, V = m / rho_mid,
   // r_mid = r_n + dt/2 u_mid: a batch of particles at a time (the rule is written for batches),
   // then the last n % W one by one. The split depends on n only, not on the thread count.
-  void build_mid_state(State<Real, Dim>& s, double dt_d, int it) {
+  // With relax_factor >= 0, first (a, d) <- f (a, d) + (1 - f) (a*, d*), in the same pass.
+  void build_mid_state(State<Real, Dim>& s, double dt_d, int it, double relax_factor) {
     using B = xsimd::batch<Real>;
     constexpr std::size_t W = B::size;
     const Real dt = Real(dt_d);
@@ -132,11 +136,14 @@ class ImpIntegrator final : public Integrator<Real, Dim> {
     const auto store_b = [](AlignedVector<Real>& f, std::size_t i, const B& v) { v.store_unaligned(f.data() + i); };
     const auto load_s = [](const AlignedVector<Real>& f, std::size_t i) { return f[i]; };
     const auto store_s = [](AlignedVector<Real>& f, std::size_t i, Real v) { f[i] = v; };
+    const bool relaxing = relax_factor >= 0;
+    const Real f = Real(relax_factor);
     long long bad = 0;
 #pragma omp parallel for schedule(static) reduction(+ : bad)
     for (long long q = 0; q < (long long)batches; ++q)
-      bad += mid_state_at<B>(s, std::size_t(q) * W, dt, load_b, store_b) ? 0 : 1;
-    for (std::size_t i = batches * W; i < n; ++i) bad += mid_state_at<Real>(s, i, dt, load_s, store_s) ? 0 : 1;
+      bad += mid_state_at<B>(s, std::size_t(q) * W, dt, relaxing, f, load_b, store_b) ? 0 : 1;
+    for (std::size_t i = batches * W; i < n; ++i)
+      bad += mid_state_at<Real>(s, i, dt, relaxing, f, load_s, store_s) ? 0 : 1;
     if (bad > 0)
       throw Diverged("fixed-point iteration " + std::to_string(it) + " left the mid-point rule's domain (" +
                      Rule::scheme + ": the mid-point density is not positive)");
@@ -144,7 +151,13 @@ class ImpIntegrator final : public Integrator<Real, Dim> {
 
   // The mid state of particles [i, i + lanes of T); false if it does not exist for one of them.
   template <class T, class Load, class Store>
-  bool mid_state_at(const State<Real, Dim>& s, std::size_t i, Real dt, const Load& load, const Store& store) {
+  bool mid_state_at(const State<Real, Dim>& s, std::size_t i, Real dt, bool relaxing, Real f, const Load& load,
+                    const Store& store) {
+    if (relaxing) {
+      const T fb(f), gb(Real(1) - f);
+      for (int k = 0; k < Dim; ++k) store(a_[k], i, fb * load(a_[k], i) + gb * load(a_star_[k], i));
+      store(d_, i, fb * load(d_, i) + gb * load(d_star_, i));
+    }
     const T rho = load(s.rho, i), rho1 = rho + T(dt) * load(d_, i);
     const T rho_mid = Rule::density(rho, rho1);
     store(rho_mid_, i, rho_mid);
@@ -186,11 +199,11 @@ class ImpIntegrator final : public Integrator<Real, Dim> {
     ResidualStats r;
     r.power = dt * power[0] / cfg_.energy_scale;
     if (n == 0) return r;
-    sorted_.assign(resid_.begin(), resid_.end());
+    // resid_ is scratch of this iteration: select in place.
     const std::size_t rank = std::min(n - 1, std::size_t(std::ceil(0.95 * double(n))) - 1);
-    std::nth_element(sorted_.begin(), sorted_.begin() + long(rank), sorted_.end());
-    r.p95 = double(sorted_[rank]);
-    r.max = double(*std::max_element(sorted_.begin() + long(rank), sorted_.end()));
+    std::nth_element(resid_.begin(), resid_.begin() + long(rank), resid_.end());
+    r.p95 = double(resid_[rank]);
+    r.max = double(*std::max_element(resid_.begin() + long(rank), resid_.end()));
     // NaN never compares (the selection above may hide it), so it was counted explicitly.
     if (!all_finite) r.max = r.p95 = std::numeric_limits<double>::quiet_NaN();
     return r;
@@ -226,7 +239,6 @@ class ImpIntegrator final : public Integrator<Real, Dim> {
   Neighbourhood<Real, Dim> nb_;
   Vectors<Real, Dim> a_, a_star_, x_mid_, u_mid_;
   AlignedVector<Real> d_, d_star_, rho_mid_, p_mid_, vol_, resid_;
-  std::vector<Real> sorted_;
   RateWork<Real, Dim> work_;
   std::unique_ptr<Anderson<Real, Dim>> anderson_;
 };
