@@ -47,8 +47,9 @@ struct SweepCase {
   }
 
   // Useful pairs (i != j inside the support, with the sweep's own arithmetic for r2), candidates
-  // (every j the cell list offers), and the lanes the SIMD loop executes (full batches, a range
-  // tail as one more batch, a range shorter than a batch scalar).
+  // (every j the sweep looks at: the cell list's ranges clipped to the x slab, as the sweep does),
+  // and the lanes the SIMD loop executes (full batches, a range tail as one more batch, a range
+  // shorter than a batch scalar).
   void count() {
     const std::size_t W = simd_width<Real>();
     const Real r2max = kernel.support2();
@@ -58,13 +59,17 @@ struct SweepCase {
     for (long long cell = 0; cell < ncells; ++cell) {
       std::vector<CellRange<Real, Dim>> ranges;
       cells.candidate_ranges(std::size_t(cell), ranges);
+      std::vector<typename CellList<Real, Dim>::Clipper> clippers;
+      for (const auto& r : ranges) clippers.emplace_back(cells, r);
       const auto [ib, ie] = cells.owned_particles(std::size_t(cell));
       for (std::size_t i = ib; i < ie; ++i) {
-        for (const auto& r : ranges) {
-          const std::size_t len = r.end - r.begin;
+        for (std::size_t k = 0; k < ranges.size(); ++k) {
+          const auto& r = ranges[k];
+          const auto [jb, je] = clippers[k](i);
+          const std::size_t len = je - jb;
           c += double(len);
-          l += double(len >= W ? (len + W - 1) / W * W : len);
-          for (std::size_t j = r.begin; j < r.end; ++j) {
+          l += double(je >= W ? (len + W - 1) / W * W : len);
+          for (std::size_t j = jb; j < je; ++j) {
             Real r2 = 0;
             for (int d = 0; d < Dim; ++d) {
               const Real dx = (P.x[d][i] - r.shift[d]) - P.x[d][j];

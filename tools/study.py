@@ -27,7 +27,7 @@ def matplotlib_pyplot():
 
 def cmd_impact(a):
     os.makedirs(a.out, exist_ok=True)
-    nx = a.nx or (200 if a.full else 60)
+    nx = a.nx or (200 if a.full else 100)
     results = impact.run_impact(a.impsph, a.out, nx=nx, cfl=a.cfl, iters=a.iters, alpha=a.alpha, mach=a.mach,
                                 hdx=a.hdx)
     for scheme, (_, code, s) in results.items():
