@@ -1,6 +1,4 @@
 // The command line as users and scripts see it: files, headers, keys, exit codes, messages.
-#include <sys/wait.h>
-
 #include <cctype>
 #include <cstdio>
 #include <filesystem>
@@ -11,37 +9,16 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "run_impsph.hpp"
+
 namespace {
 
 namespace fs = std::filesystem;
+using impsph::test::Result;
+using impsph::test::scratch;
+using impsph::test::slurp;
 
-struct Result {
-  int code;
-  std::string output;  // stdout and stderr
-};
-
-Result impsph(const std::string& args) {
-  const std::string cmd = std::string(IMPSPH_EXE) + " " + args + " 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  std::string out;
-  char buf[4096];
-  while (p && std::fgets(buf, sizeof buf, p)) out += buf;
-  const int status = p ? pclose(p) : -1;
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
-}
-
-fs::path scratch(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / ("impsph_cli_" + name + "_" + std::to_string(::getpid()));
-  fs::remove_all(d);
-  return d;
-}
-
-std::string slurp(const fs::path& p) {
-  std::ifstream f(p);
-  std::stringstream s;
-  s << f.rdbuf();
-  return s.str();
-}
+Result impsph(const std::string& args) { return impsph::test::run_impsph(args); }
 
 std::string first_line(const fs::path& p) {
   std::ifstream f(p);

@@ -1,8 +1,5 @@
 // Reliability: restarts that continue bit for bit, runs that do not depend on the thread count,
 // and parsers (command line, checkpoints) that answer hostile input with a clean error.
-#include <sys/wait.h>
-#include <unistd.h>
-
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -14,6 +11,7 @@
 
 #include "checkpoint.hpp"
 #include "cli.hpp"
+#include "run_impsph.hpp"
 #include "simulation.hpp"
 
 namespace {
@@ -21,28 +19,13 @@ namespace {
 namespace fs = std::filesystem;
 
 int impsph(const std::string& args, std::string* output = nullptr) {
-  const std::string cmd = std::string(IMPSPH_EXE) + " " + args + " 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  std::string out;
-  char buf[4096];
-  while (p && std::fgets(buf, sizeof buf, p)) out += buf;
-  const int status = p ? pclose(p) : -1;
-  if (output) *output = out;
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1000 - (WIFSIGNALED(status) ? WTERMSIG(status) : 0);
+  const impsph::test::Result r = impsph::test::run_impsph(args);
+  if (output) *output = r.output;
+  return r.code;
 }
 
-std::string slurp(const fs::path& p) {
-  std::ifstream f(p, std::ios::binary);
-  std::stringstream s;
-  s << f.rdbuf();
-  return s.str();
-}
-
-fs::path scratch(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / ("impsph_rel_" + name + "_" + std::to_string(::getpid()));
-  fs::remove_all(d);
-  return d;
-}
+using impsph::test::scratch;
+using impsph::test::slurp;
 
 struct SchemeCase {
   const char* name;

@@ -115,7 +115,6 @@ class CellList {
   std::array<Real, Dim> cell_edge() const { return edge_; }
   std::size_t n_owned() const { return n_owned_; }
   std::size_t n_total() const { return n_total_; }
-  bool empty() const { return n_total_ == 0 && num_cells_ == 0; }
   const Options& options() const { return opt_; }
   // Upper bound on candidate ranges per cell (for preallocation).
   std::size_t max_ranges() const;
