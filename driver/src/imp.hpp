@@ -33,9 +33,7 @@ class ImpIntegrator final : public Integrator<Real, Dim> {
   ImpIntegrator(State<Real, Dim>& s, const LinearEos<Real>& eos, const IntegratorSettings& cfg)
       : eos_(eos), cfg_(cfg), nb_(Real(cfg.h), Real(cfg.skin * cfg.h), cfg.cells_per_radius, cfg.rebuild) {
     const std::size_t n = s.n;
-    for (auto* f : fields_of(s)) f->resize(n, Real(0));
-    for (int k = 0; k < Dim; ++k) a_[k].assign(n, Real(0));
-    d_.assign(n, Real(0));
+    for (auto* f : fields_of(s)) f->resize(n, Real(0));  // the rates start at zero: the first guess
     work_.resize(n);
     for (auto* f : fields_of(s)) nb_.register_field(*f);
     work_.register_with(nb_);
