@@ -29,6 +29,10 @@ if(IMPSPH_SANITIZE)
   add_link_options(-fsanitize=${IMPSPH_SANITIZE})
 endif()
 add_compile_options(-Wall -Wextra)
+# GCC fuses a * b + c into an FMA wherever it sees fit (its default for C++ too), so the last bits
+# of a run depended on the optimisation level and on inlining (Release and the sanitizer build
+# differed). The kernels call fma explicitly where they want one; nothing else is fused.
+add_compile_options(-ffp-contract=off)
 
 add_subdirectory(kernels)
 if(IMPSPH_BUILD_DRIVER)
