@@ -202,11 +202,16 @@ class Anderson {
     return total;
   }
 
+  // Eight interleaved partial sums combined pairwise: an association fixed in the source, which
+  // the compiler vectorises without changing (an omp simd reduction lets every build choose its
+  // own, and the sanitizer build chose differently from Release).
   static double dot(const Real* a, const Real* b, std::size_t n) {
-    double s = 0;
-#pragma omp simd reduction(+ : s)
-    for (std::size_t i = 0; i < n; ++i) s += double(a[i]) * double(b[i]);
-    return s;
+    double s[8] = {};
+    std::size_t i = 0;
+    for (; i + 8 <= n; i += 8)
+      for (int l = 0; l < 8; ++l) s[l] += double(a[i + l]) * double(b[i + l]);
+    for (int l = 0; i < n; ++i, ++l) s[l] += double(a[i]) * double(b[i]);
+    return ((s[0] + s[1]) + (s[2] + s[3])) + ((s[4] + s[5]) + (s[6] + s[7]));
   }
 
   // Least squares through the Jacobi-scaled normal equations; drops the oldest columns while
