@@ -13,9 +13,12 @@ add_test(NAME InstalledPackage.ConsumerBuildsAndRuns
           -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer_work -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.cmake)
 
 if(TARGET impsph_driver)
-  add_executable(driver_tests test_eos.cpp test_integrators.cpp test_anderson.cpp test_cli.cpp test_reliability.cpp)
+  add_executable(driver_tests test_eos.cpp test_integrators.cpp test_anderson.cpp test_cli.cpp test_reliability.cpp
+                              test_golden.cpp)
   target_link_libraries(driver_tests PRIVATE impsph_driver GTest::gtest GTest::gtest_main)
-  target_compile_definitions(driver_tests PRIVATE IMPSPH_EXE="$<TARGET_FILE:impsph>")
+  target_compile_definitions(driver_tests PRIVATE IMPSPH_EXE="$<TARGET_FILE:impsph>"
+                                                 IMPSPH_GOLDEN_DIR="${CMAKE_CURRENT_SOURCE_DIR}/golden"
+                                                 IMPSPH_GOLDEN_BUILD=$<NOT:$<BOOL:${IMPSPH_NATIVE}>>)
   add_dependencies(driver_tests impsph)
   gtest_discover_tests(driver_tests DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "${IMPSPH_TEST_ENV}")
 endif()

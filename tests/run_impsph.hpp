@@ -16,8 +16,9 @@ struct Result {
   std::string output;  // stdout and stderr
 };
 
-inline Result run_impsph(const std::string& args) {
-  const std::string cmd = std::string(IMPSPH_EXE) + " " + args + " 2>&1";
+// env: assignments put before the command, e.g. "IMPSPH_SIMD=sse2 ".
+inline Result run_impsph(const std::string& args, const std::string& env = "") {
+  const std::string cmd = env + std::string(IMPSPH_EXE) + " " + args + " 2>&1";
   FILE* p = popen(cmd.c_str(), "r");
   std::string out;
   char buf[4096];

@@ -273,5 +273,51 @@ TYPED_TEST(CellListTest, RejectsBadInput) {
   }
 }
 
+// build() bins without touching the positions and returns the order sort() applies: a host
+// that permutes its own fields with it gets the same arrays as sort(), and the list is valid
+// for them. Periodic positions outside the box are refused (they would meet the wrong images).
+TYPED_TEST(CellListTest, BuildReturnsThePermutationSortApplies) {
+  using Real = typename TypeParam::Real;
+  constexpr int Dim = TypeParam::dim;
+  const int n = Dim == 2 ? 16 : 6;
+  auto P = make_particles<Real, Dim>(n, 0.1, 0.4, 5u, 7);
+  auto Q = P;
+  CellListOptions<Real, Dim> o;
+  o.radius = Real(0.25);
+  o.skin = Real(0.02);
+  CellList<Real, Dim> by_sort(o), by_build(o);
+  auto v = P.view();
+  by_sort.sort(v);
+  std::array<const Real*, Dim> xq;
+  for (int d = 0; d < Dim; ++d) xq[d] = Q.x[d].data();
+  const auto before = Q.x[0];
+  const std::vector<std::size_t> perm = by_build.build(xq, Q.n_owned(), Q.n_total());
+  EXPECT_EQ(Q.x[0], before);  // untouched
+  EXPECT_EQ(perm, by_sort.permutation());
+  for (int d = 0; d < Dim; ++d) by_build.permute(Q.x[d].data());
+  for (int d = 0; d < Dim; ++d) {
+    EXPECT_EQ(Q.x[d], P.x[d]);
+    xq[d] = Q.x[d].data();
+  }
+  EXPECT_TRUE(by_build.still_valid(xq));
+  EXPECT_EQ(by_build.max_displacement(xq), Real(0));
+
+  CellListOptions<Real, Dim> periodic = o;
+  periodic.boundary[0] = Boundary::periodic;
+  periodic.lo[0] = 0;
+  periodic.hi[0] = Real(n * 0.1);
+  CellList<Real, Dim> cl(periodic);
+  auto R = make_particles<Real, Dim>(n, 0.1, 0.0, 5u);
+  R.x[0][3] = Real(n * 0.1 + 0.01);
+  std::array<const Real*, Dim> xr;
+  for (int d = 0; d < Dim; ++d) xr[d] = R.x[d].data();
+  EXPECT_THROW(cl.build(xr, R.n_owned(), R.n_total()), std::invalid_argument);
+  std::array<Real*, Dim> xw;
+  for (int d = 0; d < Dim; ++d) xw[d] = R.x[d].data();
+  cl.wrap_into_box(xw, R.n_total());
+  EXPECT_NEAR(double(R.x[0][3]), 0.01, 1e-6);
+  EXPECT_NO_THROW(cl.build(xr, R.n_owned(), R.n_total()));
+}
+
 }  // namespace
 }  // namespace impsph::test

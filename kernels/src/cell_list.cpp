@@ -104,37 +104,69 @@ std::size_t CellList<Real, Dim>::cell_index(const std::array<Real, Dim>& pos) co
 }
 
 template <class Real, int Dim>
+void CellList<Real, Dim>::wrap_into_box(const std::array<Real*, Dim>& x, std::size_t n) const {
+  for (int d = 0; d < Dim; ++d) {
+    if (opt_.boundary[d] != Boundary::periodic) continue;
+    const Real lo = opt_.lo[d], hi = opt_.hi[d];
+    for (std::size_t i = 0; i < n; ++i) {
+      Real& xi = x[d][i];
+      if (std::isfinite(xi) && (xi < lo || xi >= hi)) {
+        xi -= (hi - lo) * std::floor((xi - lo) / (hi - lo));
+        if (xi >= hi || xi < lo) xi = lo;  // rounding at the seam
+      }
+    }
+  }
+}
+
+template <class Real, int Dim>
 void CellList<Real, Dim>::sort(ParticleView<Real, Dim>& view) {
   if (view.n_owned > view.n_total)
     throw std::invalid_argument("CellList::sort: n_owned (" + std::to_string(view.n_owned) +
                                 ") exceeds n_total (" + std::to_string(view.n_total) + ")");
-  if (view.n_total >= std::size_t(std::numeric_limits<std::uint32_t>::max()))
-    throw std::invalid_argument("CellList::sort: too many particles (" + std::to_string(view.n_total) + ")");
-  n_owned_ = view.n_owned;
-  n_total_ = view.n_total;
   std::array<const Real*, Dim> x;
   for (int d = 0; d < Dim; ++d) {
-    if (n_total_ && !view.x[d])
+    if (view.n_total && !view.x[d])
       throw std::invalid_argument("CellList::sort: position component " + std::to_string(d) + " is null");
     x[d] = view.x[d];
   }
+  if (view.n_total) wrap_into_box(view.x, view.n_total);
+  build(x, view.n_owned, view.n_total);
+  for (int d = 0; d < Dim; ++d) {
+    permute(view.x[d]);
+    if (view.u[d]) permute(view.u[d]);
+  }
+  for (Real* f : {view.rho, view.m, view.vol, view.p})
+    if (f) permute(f);
+}
+
+template <class Real, int Dim>
+const std::vector<std::size_t>& CellList<Real, Dim>::build(const std::array<const Real*, Dim>& x,
+                                                           std::size_t n_owned, std::size_t n_total) {
+  if (n_owned > n_total)
+    throw std::invalid_argument("CellList::build: n_owned (" + std::to_string(n_owned) + ") exceeds n_total (" +
+                                std::to_string(n_total) + ")");
+  if (n_total >= std::size_t(std::numeric_limits<std::uint32_t>::max()))
+    throw std::invalid_argument("CellList::build: too many particles (" + std::to_string(n_total) + ")");
+  for (int d = 0; d < Dim; ++d)
+    if (n_total && !x[d])
+      throw std::invalid_argument("CellList::build: position component " + std::to_string(d) + " is null");
+  n_owned_ = n_owned;
+  n_total_ = n_total;
   for (int d = 0; d < Dim; ++d) {
     const Real lo = opt_.lo[d], hi = opt_.hi[d];
     for (std::size_t i = 0; i < n_total_; ++i) {
-      Real& xi = view.x[d][i];
+      const Real xi = x[d][i];
       if (!std::isfinite(xi))
         throw std::domain_error("CellList::sort: particle " + std::to_string(i) +
                                 " has a non-finite position (axis " + std::to_string(d) + ")");
-      if (opt_.boundary[d] == Boundary::periodic) {
-        if (xi < lo || xi >= hi) {
-          xi -= (hi - lo) * std::floor((xi - lo) / (hi - lo));
-          if (xi >= hi || xi < lo) xi = lo;  // rounding at the seam
-        }
-      } else if (opt_.boundary[d] == Boundary::bounded && (xi < lo || xi > hi)) {
+      if (opt_.boundary[d] == Boundary::periodic && (xi < lo || xi >= hi))
+        throw std::invalid_argument("CellList::build: particle " + std::to_string(i) + " at " + str(xi) +
+                                    " is outside the periodic box [" + str(lo) + ", " + str(hi) + ") on axis " +
+                                    std::to_string(d) + " (wrap_into_box puts it back)");
+      if (opt_.boundary[d] == Boundary::bounded && (xi < lo || xi > hi))
         throw std::domain_error("CellList::sort: particle " + std::to_string(i) + " at " + str(xi) +
                                 " is outside the bounded domain [" + str(lo) + ", " + str(hi) +
                                 "] on axis " + std::to_string(d));
-      }
     }
   }
   set_up_grid(x);
@@ -173,14 +205,11 @@ void CellList<Real, Dim>::sort(ParticleView<Real, Dim>& view) {
 
   cell_of_.resize(n_total_);
   for (std::size_t i = 0; i < n_total_; ++i) cell_of_[i] = cell[perm_[i]];
-
   for (int d = 0; d < Dim; ++d) {
-    permute(view.x[d]);
-    if (view.u[d]) permute(view.u[d]);
+    x_ref_[d].resize(n_total_);
+    for (std::size_t i = 0; i < n_total_; ++i) x_ref_[d][i] = x[d][perm_[i]];
   }
-  for (Real* f : {view.rho, view.m, view.vol, view.p})
-    if (f) permute(f);
-  for (int d = 0; d < Dim; ++d) x_ref_[d].assign(view.x[d], view.x[d] + n_total_);
+  return perm_;
 }
 
 template <class Real, int Dim>

@@ -58,8 +58,18 @@ class CellList {
 
   explicit CellList(const Options& options);
 
-  // Bins view.x and reorders every non-null field of the view into cell order.
+  // Bins view.x and reorders every non-null field of the view into cell order (periodic axes:
+  // positions are wrapped into the box first).
   void sort(ParticleView<Real, Dim>& view);
+
+  // Bins the positions (owned [0, n_owned), ghosts after) without changing them and returns the
+  // cell order, permutation()[new] = old. The owner of the fields applies it to every one of
+  // them, positions included, before the next sweep. On periodic axes the positions must lie in
+  // [lo, hi) (wrap_into_box puts them there).
+  const std::vector<std::size_t>& build(const std::array<const Real*, Dim>& x, std::size_t n_owned,
+                                        std::size_t n_total);
+  // Wraps positions on periodic axes into [lo, hi).
+  void wrap_into_box(const std::array<Real*, Dim>& x, std::size_t n) const;
 
   // Applies the last sort's permutation to another per-particle array of length n_total.
   template <class T>
