@@ -10,11 +10,8 @@
 #include <memory>
 #include <string>
 
+#include "app/assembly.hpp"
 #include "common.hpp"
-#include "config.hpp"
-#include "integrator.hpp"
-#include "physics.hpp"
-#include "scene.hpp"
 
 namespace impsph::bench {
 
@@ -22,30 +19,25 @@ namespace {
 
 template <class Real>
 struct ImpactRun {
-  explicit ImpactRun(const RunConfig& cfg) : scene(normal_impact<Real, 2>(cfg)), initial(scene.state) {
-    auto& s = scene.state;
-    const double e0 = state_energies<Real, 2>(s.u, s.rho, s.m, scene.eos).total();
-    integrator = make_integrator<Real, 2>(s, scene.eos, integrator_settings(cfg, scene.h, e0 > 0 ? e0 : 1.0));
-  }
+  // The integrator has registered its fields by now, so the copy of the particles holds every
+  // field at its starting value (the rates the first step starts from: zero).
+  explicit ImpactRun(const RunConfig& cfg) : run(cfg), initial(run.particles) {}
 
-  // Back to t = 0 with a zero initial guess; the integrator keeps references to the state's
-  // arrays, which copy assignment preserves.
+  // Back to t = 0 with a zero initial guess.
   void reset() {
-    scene.state = initial;
-    for (auto* f : integrator->carried_fields()) std::fill(f->begin(), f->end(), Real(0));
+    run.particles = initial;
     t = 0;
   }
 
   StepReport step() {
-    if (t >= scene.t_end) reset();
-    const StepReport r = integrator->step(scene.state, scene.dt);
-    t += scene.dt;
+    if (t >= run.t_end) reset();
+    const StepReport r = run.integrator->step(run.particles, run.dt);
+    t += run.dt;
     return r;
   }
 
-  Scene<Real, 2> scene;
-  State<Real, 2> initial;
-  std::unique_ptr<Integrator<Real, 2>> integrator;
+  Assembly<Real, 2> run;
+  Particles<Real, 2> initial;
   double t = 0;
 };
 
@@ -56,7 +48,7 @@ void run_steps(benchmark::State& state, ImpactRun<Real>& run, long& iters, long&
     run.step();  // warm-up: first sort, OpenMP pool
     InstructionRegion region;
     for (auto _ : state) {
-      if (run.t >= run.scene.t_end) {
+      if (run.t >= run.run.t_end) {
         state.PauseTiming();
         run.reset();
         state.ResumeTiming();
@@ -76,14 +68,14 @@ template <class Real>
 void imp_iterations(benchmark::State& state, int nx, int k, int threads) {
   set_threads(threads);
   RunConfig cfg;
-  cfg.nx = nx;
-  cfg.cfl = 1.0;
-  cfg.scheme = Scheme::imp_geometric;
-  cfg.relax = Relaxation::fixed;
-  cfg.alpha = 0.5;
-  cfg.tol = 1e-30;
-  cfg.tol_max = 1e-30;
-  cfg.max_iters = k;
+  cfg.scene.nx = nx;
+  cfg.run.cfl = 1.0;
+  cfg.integrator.scheme = "imp-geometric";
+  cfg.solver.relax = Relaxation::fixed;
+  cfg.solver.alpha = 0.5;
+  cfg.integrator.tol = 1e-30;
+  cfg.integrator.tol_max = 1e-30;
+  cfg.integrator.max_iters = k;
   ImpactRun<Real> run(cfg);
   long iters = 0, sweeps = 0;
   run_steps(state, run, iters, sweeps);
@@ -91,18 +83,18 @@ void imp_iterations(benchmark::State& state, int nx, int k, int threads) {
   state.SetItemsProcessed(iters);
   state.counters["iterations_per_second"] = Counter(double(iters), Counter::kIsRate);
   state.counters["iters_per_step"] = state.iterations() ? double(iters) / double(state.iterations()) : 0.0;
-  state.counters["particles"] = double(run.scene.state.n);
+  state.counters["particles"] = double(run.run.particles.size());
 }
 
 // Whole steps at equal settings: CFL 0.2 keeps the explicit schemes stable; the IMPs use the
 // default tolerance (1e-8) and plain fixed-point iteration.
 template <class Real>
-void scheme_steps(benchmark::State& state, Scheme scheme, int nx, int threads) {
+void scheme_steps(benchmark::State& state, const std::string& scheme, int nx, int threads) {
   set_threads(threads);
   RunConfig cfg;
-  cfg.nx = nx;
-  cfg.cfl = 0.2;
-  cfg.scheme = scheme;
+  cfg.scene.nx = nx;
+  cfg.run.cfl = 0.2;
+  cfg.integrator.scheme = scheme;
   ImpactRun<Real> run(cfg);
   long iters = 0, sweeps = 0;
   run_steps(state, run, iters, sweeps);
@@ -112,7 +104,7 @@ void scheme_steps(benchmark::State& state, Scheme scheme, int nx, int threads) {
   state.counters["steps_per_second"] = Counter(steps, Counter::kIsRate);
   state.counters["iters_per_step"] = steps ? double(iters) / steps : 0.0;
   state.counters["sweeps_per_step"] = steps ? double(sweeps) / steps : 0.0;
-  state.counters["particles"] = double(run.scene.state.n);
+  state.counters["particles"] = double(run.run.particles.size());
 }
 
 }  // namespace
@@ -129,8 +121,8 @@ void register_imp_benchmarks() {
       add("ImpIterations/real:double" + tail, [=](benchmark::State& s) { imp_iterations<double>(s, nx, k, threads); });
     }
   }
-  for (Scheme scheme : {Scheme::imp_geometric, Scheme::imp_arithmetic, Scheme::symplectic, Scheme::heun, Scheme::rk4})
-    add(std::string("Steps/scheme:") + to_string(scheme) + "/real:double/dim:2/nx:100/omp:2",
+  for (const std::string& scheme : scheme_names())
+    add("Steps/scheme:" + scheme + "/real:double/dim:2/nx:100/omp:2",
         [=](benchmark::State& s) { scheme_steps<double>(s, scheme, 100, 2); });
 }
 

@@ -7,8 +7,8 @@
 
 #include <gtest/gtest.h>
 
-#include "eos.hpp"
-#include "midpoint.hpp"
+#include "model/eos.hpp"
+#include "model/midpoint.hpp"
 
 namespace impsph {
 namespace {

@@ -9,10 +9,10 @@
 
 #include <gtest/gtest.h>
 
-#include "checkpoint.hpp"
-#include "cli.hpp"
+#include "io/checkpoint.hpp"
+#include "app/cli.hpp"
 #include "run_impsph.hpp"
-#include "simulation.hpp"
+#include "app/simulation.hpp"
 
 namespace {
 
@@ -103,7 +103,7 @@ TEST(Checkpoint, ValidFileParses) {
   EXPECT_EQ(r.real_bytes(), 8u);
   EXPECT_EQ(r.dim(), 2u);
   EXPECT_TRUE(r.has("config"));
-  EXPECT_EQ(r.array<double>("x0", 64).size(), 64u);
+  EXPECT_EQ(r.array<double>("field.x0", 64).size(), 64u);
 }
 
 template <class F>
@@ -123,8 +123,8 @@ TEST(Checkpoint, TruncatedCorruptOrForeignFilesAreRejected) {
   expect_checkpoint_error("", [] { return "empty"; }, "too short");
   expect_checkpoint_error(std::string(64, 'x'), [] { return "garbage"; }, "not an impsph checkpoint");
   std::string v = good;
-  v[8] = 2;  // version 2
-  expect_checkpoint_error(v, [] { return "version"; }, "version 2 is not supported");
+  v[8] = 99;  // version 99
+  expect_checkpoint_error(v, [] { return "version"; }, "version 99 is not supported");
   expect_checkpoint_error(good.substr(0, 32), [] { return "header only"; }, "too short");
   for (std::size_t cut : {std::size_t(40), good.size() / 2, good.size() - 1})
     expect_checkpoint_error(good.substr(0, cut), [&] { return "cut at " + std::to_string(cut); }, "truncated");

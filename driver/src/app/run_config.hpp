@@ -1,0 +1,59 @@
+#pragma once
+// Everything a run is configured with: each module's settings, gathered. The option rows come
+// from the modules' tables (scene, model, integrator, solver, neighbours, output) plus the run's
+// own (time step, end, machine); nothing here lists an option a second time.
+#include <string>
+#include <vector>
+
+#include "integrators/integrator.hpp"
+#include "io/output.hpp"
+#include "model/model.hpp"
+#include "options/options.hpp"
+#include "particles/neighbourhood.hpp"
+#include "scenes/scene.hpp"
+#include "solvers/fixed_point.hpp"
+
+namespace impsph {
+
+struct RunControl {
+  double cfl = 1.0;     // dt = cfl h / c0
+  double t_end = 3.0;   // in the scene's time unit (length / c0)
+  long max_steps = -1;  // stop after this many steps (-1: run to t_end)
+};
+
+struct MachineSettings {
+  std::string precision = "double";
+  int threads = 0;  // 0: OpenMP default
+};
+
+struct RunConfig {
+  SceneParams scene;
+  ModelSettings model;
+  RunControl run;
+  IntegratorSettings integrator;
+  SolverSettings solver;
+  NeighbourSettings neighbours;
+  MachineSettings machine;
+  OutputSettings output;
+};
+
+struct OptionGroup {
+  std::string name, description;
+  options::Table<RunConfig> rows;
+};
+// Every option, by group, in the order --help shows them.
+const std::vector<OptionGroup>& option_groups();
+const options::Table<RunConfig>& all_options();
+// nullptr for an unknown name ("--cfl" or "cfl").
+const options::Row<RunConfig>* find_option(const std::string& name);
+
+// Every row's checks and the rules that combine options; throws std::invalid_argument naming
+// the offending option.
+void validate(const RunConfig& c);
+
+// Every option by its JSON key, for summary.json and checkpoints; from_json throws
+// std::invalid_argument for a missing or ill-typed key.
+std::string config_to_json(const RunConfig& c);
+RunConfig config_from_json(const std::string& text);
+
+}  // namespace impsph

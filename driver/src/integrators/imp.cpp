@@ -1,0 +1,277 @@
+// The implicit mid-point step (docs/method.md), for either mid-point rule (model/midpoint.hpp).
+//
+// Unknowns: the mid-point rates a = du/dt and d = drho/dt. Each iteration builds the mid state
+// from the current guess, evaluates the SPH rates there (one sweep) and hands the guess and the
+// rates to the fixed-point solver for the next guess. A converged step ends with the rates its
+// mid state produced; an unconverged one with the solver's iterate, because at high CFL the map
+// itself amplifies errors (|G'| ~ CFL). The solver changes only how the fixed point is found.
+//
+// Residual of particle i, dimensionless in the acoustic energy norm (velocity in units of c0,
+// density relative to rho0, both as changes over the step):
+//   r_i = dt sqrt( |a*_i - a_i|^2 / c0^2 + (d*_i - d_i)^2 / rho0^2 )
+// The step converges when the 95th percentile of r_i is <= tol, the largest r_i <= tol_max, and
+// the power residual <= tol_power.
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
+#include <string>
+
+#include <xsimd/xsimd.hpp>
+
+#include "integrators/integrator.hpp"
+#include "model/midpoint.hpp"
+
+namespace impsph {
+
+namespace {
+
+struct ResidualStats {
+  double p95 = 0, max = 0, power = 0;
+};
+
+template <class M, class Rule>
+class ImpIntegrator final : public Integrator<typename M::real_type, M::dim> {
+ public:
+  using Real = typename M::real_type;
+  static constexpr int Dim = M::dim;
+
+  ImpIntegrator(const M& model, const IntegratorSpec& spec, Particles<Real, Dim>& P)
+      : model_(model),
+        cfg_(spec.integrator),
+        tol_max_(spec.integrator.effective_tol_max()),
+        energy_scale_(spec.energy_scale),
+        nb_(model.kernel.support, spec.model.h, spec.neighbours) {
+    // The rates start at zero: the first guess; later steps start from the previous step's.
+    a_ = P.add_vector("imp.a", Keep::carried);
+    d_ = P.add("imp.d", Keep::carried);
+    a_star_ = P.add_vector("imp.a_star", Keep::scratch);
+    d_star_ = P.add("imp.d_star", Keep::scratch);
+    x_mid_ = P.add_vector("imp.x_mid", Keep::scratch);
+    u_mid_ = P.add_vector("imp.u_mid", Keep::scratch);
+    rho_mid_ = P.add("imp.rho_mid", Keep::scratch);
+    p_mid_ = P.add("imp.p_mid", Keep::scratch);
+    vol_ = P.add("imp.vol", Keep::scratch);
+    resid_ = P.add("imp.residual", Keep::scratch);
+    grad_ = P.add_vector("imp.grad_p", Keep::scratch);
+    div_ = P.add("imp.div_u", Keep::scratch);
+    solver_ = make_solver<Real>(spec.solver, P, Dim + 1);
+  }
+
+  StepReport step(Particles<Real, Dim>& P, double dt) override {
+    StepReport rep;
+    nb_.start_step();
+    const long sweeps0 = nb_.sweeps(), sorts0 = nb_.sorts();
+    solver_->start(problem(P, dt));
+    const SolverCounts before = solver_->counts();
+    const std::size_t n = P.size();
+    for (int it = 0; it < cfg_.max_iters; ++it) {
+      build_mid_state(P, dt, it);
+      const VectorId<Dim>& xs = cfg_.positions == MidPositions::mid ? x_mid_ : P.x();
+      nb_.prepare(P, xs);
+      model_.operators(nb_, std::as_const(P)[xs], std::as_const(P)[u_mid_], P[vol_], P[p_mid_], P[grad_], P[div_], n);
+      Powers powers;
+      const ResidualStats r = rates_and_residuals(P, dt, powers);
+      rep.iters = it + 1;
+      if (this->on_iteration) this->on_iteration(it, r.p95);
+      // A residual this large means the iterate is no longer a state of the fluid (velocity
+      // errors a million times c0): stop instead of iterating on garbage.
+      if (!std::isfinite(r.p95) || !std::isfinite(r.max) || r.max > 1e6)
+        throw Diverged("fixed-point iteration " + std::to_string(it) + " diverged (largest residual " +
+                       std::to_string(r.max) + ")");
+      rep.powers = powers;
+      rep.residual = r.p95;
+      rep.residual_max = r.max;
+      rep.residual_power = r.power;
+      rep.converged = r.p95 <= cfg_.tol && r.max <= tol_max_ && r.power <= cfg_.tol_power;
+      if (rep.converged) {
+        // Converged: the step ends with the rates the mid state produced.
+        for (int k = 0; k < Dim; ++k) P.swap(a_[k], a_star_[k]);
+        P.swap(d_, d_star_);
+        break;
+      }
+      // Otherwise (also after the last allowed iteration) the solver's update.
+      solver_->update(unknowns(P), rates(P), it, r.p95);
+    }
+    if (!rep.converged) solver_->finish_unconverged(unknowns(P));
+    rep.relax_factor = solver_->relax_factor();
+    const SolverCounts after = solver_->counts();
+    rep.solver.restarts = after.restarts - before.restarts;
+    rep.solver.dropped = after.dropped - before.dropped;
+    rep.solver.backtracks = after.backtracks - before.backtracks;
+    commit(P, dt);
+    rep.sweeps = nb_.sweeps() - sweeps0;
+    rep.sorts = nb_.sorts() - sorts0;
+    return rep;
+  }
+
+ private:
+  Block<Real> unknowns(Particles<Real, Dim>& P) const { return block(P, a_, d_); }
+  Block<Real> rates(Particles<Real, Dim>& P) const { return block(P, a_star_, d_star_); }
+  static Block<Real> block(Particles<Real, Dim>& P, const VectorId<Dim>& a, FieldId d) {
+    Block<Real> b;
+    b.n = P.size();
+    for (int k = 0; k < Dim; ++k) b.c.push_back(P[a[k]]);
+    b.c.push_back(P[d]);
+    return b;
+  }
+
+  // The weights of the acoustic energy norm, and the rule's domain: rho_n+1 = rho_n + dt d must
+  // give a mid state.
+  FixedPointProblem<Real> problem(Particles<Real, Dim>& P, double dt) const {
+    FixedPointProblem<Real> pb;
+    pb.weights.assign(std::size_t(Dim), dt / model_.sound_speed());
+    pb.weights.push_back(dt / model_.reference_density());
+    const Real dtr = Real(dt);
+    pb.outside = [&P, dtr](const Block<Real>& z) {
+      const Real* rho = P[P.rho()];
+      const Real* d = z.c[std::size_t(Dim)];
+      const long long n = (long long)z.n;
+      long long bad = 0;
+#pragma omp parallel for schedule(static) reduction(+ : bad)
+      for (long long i = 0; i < n; ++i) bad += Rule::defined(rho[i], rho[i] + dtr * d[i]) ? 0 : 1;
+      return bad;
+    };
+    return pb;
+  }
+
+  // u_mid = u_n + dt/2 a, rho_n+1 = rho_n + dt d, the rule's rho_mid and p_mid, V = m / rho_mid,
+  // r_mid = r_n + dt/2 u_mid: a batch of particles at a time (the rule is written for batches),
+  // then the last n % W one by one. The split depends on n only, not on the thread count.
+  void build_mid_state(Particles<Real, Dim>& P, double dt_d, int it) {
+    using B = xsimd::batch<Real>;
+    constexpr std::size_t W = B::size;
+    const Real dt = Real(dt_d);
+    const std::size_t n = P.size(), batches = n / W;
+    const MidFields f = fields(P);
+    const auto load_b = [](const Real* p, std::size_t i) { return B::load_unaligned(p + i); };
+    const auto store_b = [](Real* p, std::size_t i, const B& v) { v.store_unaligned(p + i); };
+    const auto load_s = [](const Real* p, std::size_t i) { return p[i]; };
+    const auto store_s = [](Real* p, std::size_t i, Real v) { p[i] = v; };
+    long long bad = 0;
+#pragma omp parallel for schedule(static) reduction(+ : bad)
+    for (long long q = 0; q < (long long)batches; ++q)
+      bad += mid_state_at<B>(f, std::size_t(q) * W, dt, load_b, store_b) ? 0 : 1;
+    for (std::size_t i = batches * W; i < n; ++i) bad += mid_state_at<Real>(f, i, dt, load_s, store_s) ? 0 : 1;
+    if (bad > 0)
+      throw Diverged("fixed-point iteration " + std::to_string(it) + " left the mid-point rule's domain (" +
+                     Rule::scheme + ": the mid-point density is not positive)");
+  }
+
+  struct MidFields {
+    std::array<const Real*, Dim> x, u, a;
+    const Real *rho, *m, *d;
+    std::array<Real*, Dim> x_mid, u_mid;
+    Real *rho_mid, *p_mid, *vol;
+  };
+  MidFields fields(Particles<Real, Dim>& P) const {
+    const auto& C = P;
+    return {C[P.x()], C[P.u()], C[a_], C[P.rho()], C[P.m()], C[d_], P[x_mid_], P[u_mid_], P[rho_mid_], P[p_mid_],
+            P[vol_]};
+  }
+
+  // The mid state of particles [i, i + lanes of T); false if it does not exist for one of them.
+  template <class T, class Load, class Store>
+  bool mid_state_at(const MidFields& f, std::size_t i, Real dt, const Load& load, const Store& store) const {
+    const T rho = load(f.rho, i), rho1 = rho + T(dt) * load(f.d, i);
+    const T rho_mid = Rule::density(rho, rho1);
+    store(f.rho_mid, i, rho_mid);
+    store(f.p_mid, i, Rule::pressure(model_.eos, rho, rho1));
+    store(f.vol, i, load(f.m, i) / rho_mid);
+    const T half(Real(0.5) * dt);
+    for (int k = 0; k < Dim; ++k) {
+      const T u_mid = load(f.u[k], i) + half * load(f.a[k], i);
+      store(f.u_mid[k], i, u_mid);
+      if (cfg_.positions == MidPositions::mid) store(f.x_mid[k], i, load(f.x[k], i) + half * u_mid);
+    }
+    return all_of(Rule::defined(rho, rho1));
+  }
+
+  // One pass after the sweep: the rates a*, d* of the mid state, its powers, and the residuals.
+  ResidualStats rates_and_residuals(Particles<Real, Dim>& P, double dt, Powers& powers) {
+    const double wa = dt / model_.sound_speed(), wd = dt / model_.reference_density();
+    const std::size_t n = P.size();
+    const auto grad = P[grad_], a_star = P[a_star_], a = P[a_];
+    const auto u_mid = std::as_const(P)[u_mid_];
+    const Real *div = P[div_], *rho_mid = P[rho_mid_], *vol = P[vol_], *p_mid = P[p_mid_], *m = P[P.m()];
+    Real *d_star = P[d_star_], *d = P[d_], *resid = P[resid_];
+    const auto sums = deterministic_sums<4>(n, [&](std::size_t i) {
+      M::rates(grad, div, rho_mid, i, a_star, d_star);
+      const std::array<double, 2> pw = M::powers(grad, div, u_mid, vol, p_mid, i);
+      double r2 = 0, ua = 0;
+      for (int k = 0; k < Dim; ++k) {
+        const double da = double(a_star[k][i]) - double(a[k][i]);
+        r2 += wa * wa * da * da;
+        ua += double(u_mid[k][i]) * da;
+      }
+      const double dd = double(d_star[i]) - double(d[i]);
+      r2 += wd * wd * dd * dd;
+      resid[i] = Real(std::sqrt(r2));
+      const double rm = double(rho_mid[i]);
+      return std::array<double, 4>{pw[0], pw[1],
+                                   double(m[i]) * (std::fabs(ua) + std::fabs(double(p_mid[i]) / (rm * rm) * dd)),
+                                   std::isfinite(resid[i]) ? 0.0 : 1.0};
+    });
+    powers = {sums[0], sums[1]};
+    const bool all_finite = sums[3] == 0;
+    ResidualStats r;
+    r.power = dt * sums[2] / energy_scale_;
+    if (n == 0) return r;
+    // The residuals are scratch of this iteration: select in place.
+    const std::size_t rank = std::min(n - 1, std::size_t(std::ceil(0.95 * double(n))) - 1);
+    std::nth_element(resid, resid + long(rank), resid + n);
+    r.p95 = double(resid[rank]);
+    r.max = double(*std::max_element(resid + long(rank), resid + n));
+    // NaN never compares (the selection above may hide it), so it was counted explicitly.
+    if (!all_finite) r.max = r.p95 = std::numeric_limits<double>::quiet_NaN();
+    return r;
+  }
+
+  // r_n+1 = r_n + dt u_mid, u_n+1 = u_n + dt a, rho_n+1 = rho_n + dt d with the final rates.
+  void commit(Particles<Real, Dim>& P, double dt_d) {
+    const Real dt = Real(dt_d), half = Real(0.5) * dt;
+    const std::size_t n = P.size();
+    const auto x = P[P.x()], u = P[P.u()];
+    const auto a = std::as_const(P)[a_];
+    Real* rho = P[P.rho()];
+    const Real* d = P[d_];
+#pragma omp parallel for schedule(static)
+    for (std::size_t i = 0; i < n; ++i) {
+      for (int k = 0; k < Dim; ++k) {
+        const Real um = u[k][i] + half * a[k][i];
+        x[k][i] += dt * um;
+        u[k][i] += dt * a[k][i];
+      }
+      rho[i] += dt * d[i];
+    }
+  }
+
+  M model_;
+  IntegratorSettings cfg_;
+  double tol_max_, energy_scale_;
+  Neighbourhood<Real, Dim> nb_;
+  VectorId<Dim> a_, a_star_, x_mid_, u_mid_, grad_;
+  FieldId d_, d_star_, rho_mid_, p_mid_, vol_, resid_, div_;
+  std::unique_ptr<FixedPointSolver<Real>> solver_;
+};
+
+}  // namespace
+
+template <class Real, int Dim>
+std::unique_ptr<Integrator<Real, Dim>> make_imp(const std::string& rule, const IntegratorSpec& spec,
+                                                Particles<Real, Dim>& P) {
+  return with_model<Real, Dim>(spec.model, [&](const auto& model) -> std::unique_ptr<Integrator<Real, Dim>> {
+    using M = std::decay_t<decltype(model)>;
+    if (rule == GeometricMidpoint::scheme) return std::make_unique<ImpIntegrator<M, GeometricMidpoint>>(model, spec, P);
+    return std::make_unique<ImpIntegrator<M, ArithmeticMidpoint>>(model, spec, P);
+  });
+}
+
+template std::unique_ptr<Integrator<float, 2>> make_imp(const std::string&, const IntegratorSpec&, Particles<float, 2>&);
+template std::unique_ptr<Integrator<float, 3>> make_imp(const std::string&, const IntegratorSpec&, Particles<float, 3>&);
+template std::unique_ptr<Integrator<double, 2>> make_imp(const std::string&, const IntegratorSpec&,
+                                                         Particles<double, 2>&);
+template std::unique_ptr<Integrator<double, 3>> make_imp(const std::string&, const IntegratorSpec&,
+                                                         Particles<double, 3>&);
+
+}  // namespace impsph

@@ -1,0 +1,80 @@
+#pragma once
+// Time integrators: what every scheme offers the run loop, and the registry of schemes.
+//
+// An integrator advances the particles by dt. It registers the fields it needs in the particles
+// at construction (carried ones are checkpointed) and looks them up at every step. It is built
+// for a model bundle (model/model.hpp) and a neighbourhood; integrators/registry.cpp lists the
+// schemes by name (--scheme).
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "model/model.hpp"
+#include "options/options.hpp"
+#include "particles/neighbourhood.hpp"
+#include "particles/particles.hpp"
+#include "solvers/fixed_point.hpp"
+
+namespace impsph {
+
+enum class MidPositions { mid, start };
+
+struct IntegratorSettings {
+  std::string scheme = "imp-geometric";
+  MidPositions positions = MidPositions::mid;
+  double tol = 1e-8;     // on the 95th percentile of the per-particle residual
+  double tol_max = -1;   // on the largest per-particle residual (-1: 100 tol)
+  double tol_power = std::numeric_limits<double>::infinity();  // on the power residual (inf: off)
+  int max_iters = 50;
+
+  double effective_tol_max() const { return tol_max < 0 ? 100.0 * tol : tol_max; }
+};
+const options::Table<IntegratorSettings>& integrator_options();
+
+struct StepReport {
+  int iters = 1;              // fixed-point iterations (explicit schemes: 1)
+  long sweeps = 0;            // rate-operator evaluations in this step
+  double residual = 0;        // 95th percentile of the per-particle residual at the last iteration
+  double residual_max = 0;    // largest per-particle residual
+  double residual_power = 0;  // AQUAgpusph's power residual, dt / E0 sum m (|u.da| + |p/rho^2 dd|)
+  bool converged = true;
+  double relax_factor = 0;    // relaxation factor at the end of the step
+  Powers powers;              // the step's powers (at the converged mid point, or the stage mean)
+  long sorts = 0;             // neighbour-list sorts in this step
+  SolverCounts solver;        // the solver's restarts and backtracks in this step
+};
+
+template <class Real, int Dim>
+class Integrator {
+ public:
+  virtual ~Integrator() = default;
+  // Advances the particles by dt. Throws Diverged when the state stops being physical.
+  virtual StepReport step(Particles<Real, Dim>& P, double dt) = 0;
+  // Called after every fixed-point iteration with (iteration, residual) when set.
+  std::function<void(int, double)> on_iteration;
+};
+
+// What a scheme is built from besides the particles.
+struct IntegratorSpec {
+  ModelSpec model;
+  IntegratorSettings integrator;
+  SolverSettings solver;
+  NeighbourSettings neighbours;
+  double energy_scale = 1;  // E0, to make the power residual dimensionless
+};
+
+struct SchemeEntry {
+  const char* name;
+  bool implicit;  // takes the fixed-point options (--solver, --tol, ...)
+  const char* description;
+};
+const std::vector<SchemeEntry>& schemes();
+std::vector<std::string> scheme_names();
+// False for an unknown name too.
+bool is_implicit(const std::string& scheme);
+
+template <class Real, int Dim>
+std::unique_ptr<Integrator<Real, Dim>> make_integrator(const IntegratorSpec& spec, Particles<Real, Dim>& P);
+
+}  // namespace impsph

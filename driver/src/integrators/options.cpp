@@ -1,0 +1,27 @@
+#include <cmath>
+
+#include "integrators/integrator.hpp"
+
+namespace impsph {
+
+const options::Table<IntegratorSettings>& integrator_options() {
+  using S = IntegratorSettings;
+  static const options::Table<S> rows = [] {
+    options::Table<S> t;
+    t.push_back(options::choice("scheme", &S::scheme, options::same_names(scheme_names()), "time integrator"));
+    t.push_back(options::choice("positions", &S::positions, {{"mid", MidPositions::mid}, {"start", MidPositions::start}},
+                                "IMP: positions at the mid point or held at the step start"));
+    t.push_back(options::number("tol", &S::tol, "tolerance on the 95th percentile of the per-particle residual")
+                    .require<double>([](double v) { return std::isfinite(v) && v > 0; }, "be a finite number > 0"));
+    t.push_back(options::number("tol-max", &S::tol_max, "tolerance on the largest per-particle residual (-1: 100 tol)")
+                    .require<double>([](double v) { return v == -1 || v > 0; }, "be > 0"));
+    t.push_back(options::number("tol-power", &S::tol_power, "tolerance on the power residual (inf: off)")
+                    .require<double>([](double v) { return v > 0; }, "be > 0 or inf"));
+    t.push_back(options::number("max-iters", &S::max_iters, "fixed-point iterations per step at most")
+                    .require<long long>([](long long v) { return v >= 1 && v <= 10000000; }, "be in [1, 1e7]"));
+    return t;
+  }();
+  return rows;
+}
+
+}  // namespace impsph

@@ -1,0 +1,29 @@
+#include <cmath>
+
+#include "io/output.hpp"
+
+namespace impsph {
+
+const options::Table<OutputSettings>& output_options() {
+  using S = OutputSettings;
+  static const options::Table<S> rows = [] {
+    options::Table<S> t;
+    t.push_back(options::text("out", &S::out, "output directory").restartable());
+    t.push_back(options::flag("log-residuals", &S::log_residuals, "write every iteration's residual to residuals.csv"));
+    t.push_back(options::number("vtk-every", &S::vtk_every, "VTK snapshot every N steps (0: none)")
+                    .require<long long>([](long long v) { return v >= 0; }, "be >= 0")
+                    .restartable());
+    t.push_back(options::number("checkpoint-every", &S::checkpoint_every, "checkpoint every N steps (0: none)")
+                    .require<long long>([](long long v) { return v >= 0; }, "be >= 0")
+                    .restartable());
+    t.push_back(options::flag("quiet", &S::quiet, "no progress lines").restartable());
+    t.push_back(options::number("progress-interval", &S::progress_interval,
+                                "seconds between progress lines and file updates")
+                    .require<double>([](double v) { return std::isfinite(v) && v >= 0; }, "be a finite number >= 0")
+                    .restartable());
+    return t;
+  }();
+  return rows;
+}
+
+}  // namespace impsph

@@ -1,0 +1,239 @@
+#pragma once
+// The writers of a run's files, as observers of the run loop, and the parts of a checkpoint.
+//
+//   energy.csv     one row per step (and step 0): the state energy, the integrated energy, powers
+//   solver.csv     one row per step: iterations, sweeps, residuals, convergence, solver counts
+//   residuals.csv  every fixed-point iteration's residual (--log-residuals)
+//   particles.pvd + vtk/particles_NNNNNN.vtp   snapshots (--vtk-every)
+//
+// Everything a restart must continue with is a Persistent part: the run loop's clock, ledger,
+// statistics and carried particle fields, and each writer's own state.
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "io/checkpoint.hpp"
+#include "io/output.hpp"
+#include "run/run_loop.hpp"
+
+namespace impsph {
+
+namespace fs = std::filesystem;
+
+class Persistent {
+ public:
+  virtual ~Persistent() = default;
+  virtual void save(CheckpointWriter& w) const = 0;
+  virtual void restore(const CheckpointReader& r) = 0;
+};
+
+inline constexpr const char* energy_header = "step,t,t_c0,dt,Ek,Ec,E,Ek_int,Ec_int,E_int,Pk,Pc,iters,residual";
+inline constexpr const char* solver_header =
+    "step,iters,sweeps,residual,residual_max,residual_power,converged,relax_factor,sorts,restarts,backtracks";
+inline constexpr const char* residual_header = "step,iter,residual";
+
+// A table of the run, kept in memory, saved whole, checkpointed under its file name.
+class Table : public Persistent {
+ public:
+  Table(std::string file, const char* header) : file_(std::move(file)), header_(header), csv_(header) {}
+  void add_row(const std::string& row) { csv_.add_row(row); }
+  void write(const fs::path& dir) const { csv_.save(dir / file_); }
+  void save(CheckpointWriter& w) const override { w.add_text(file_, csv_.text()); }
+  void restore(const CheckpointReader& r) override { csv_ = CsvTable::from_text(r.blob(file_), header_); }
+
+ private:
+  std::string file_, header_;
+  CsvTable csv_;
+};
+
+template <class Real, int Dim>
+class EnergyTable final : public Table, public RunObserver<Real, Dim> {
+ public:
+  // time_unit: t_c0 = t / time_unit.
+  explicit EnergyTable(double c0, double length) : Table("energy.csv", energy_header), c0_(c0), length_(length) {}
+  // The row of step 0 (a fresh run).
+  void start(const RunLoop<Real, Dim>& loop) { row(loop, 0.0, Powers{}, 0, 0.0); }
+  void on_step(const RunLoop<Real, Dim>& loop, const StepReport& r, double dt) override {
+    row(loop, dt, r.powers, r.iters, r.residual);
+  }
+
+ private:
+  void row(const RunLoop<Real, Dim>& loop, double dt, const Powers& p, int iters, double res) {
+    const Ledger& l = loop.ledger;
+    const Energies& e = l.now;
+    const double t = loop.clock.t;
+    add_row(fmt::format(
+        "{},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{},{:.9e}",
+        loop.clock.step, t, t * c0_ / length_, dt, e.kinetic, e.compression, e.total(), l.ek_int, l.ec_int,
+        l.integrated(), p.kinetic, p.compression, iters, res));
+  }
+  double c0_, length_;
+};
+
+template <class Real, int Dim>
+class SolverTable final : public Table, public RunObserver<Real, Dim> {
+ public:
+  SolverTable() : Table("solver.csv", solver_header) {}
+  void on_step(const RunLoop<Real, Dim>& loop, const StepReport& r, double) override {
+    add_row(fmt::format("{},{},{},{:.9e},{:.9e},{:.9e},{},{:.17g},{},{},{}", loop.clock.step, r.iters, r.sweeps,
+                        r.residual, r.residual_max, r.residual_power, r.converged ? 1 : 0, r.relax_factor, r.sorts,
+                        r.solver.restarts, r.solver.backtracks));
+  }
+};
+
+template <class Real, int Dim>
+class ResidualLog final : public Table, public RunObserver<Real, Dim> {
+ public:
+  explicit ResidualLog(bool enabled) : Table("residuals.csv", residual_header), enabled_(enabled) {}
+  void on_iteration(long step, int it, double r) override {
+    if (enabled_) add_row(fmt::format("{},{},{:.9e}", step, it, r));
+  }
+  bool enabled() const { return enabled_; }
+
+ private:
+  bool enabled_;
+};
+
+// VTK snapshots every `every` steps and at the last step, listed in particles.pvd.
+template <class Real, int Dim>
+class VtkSeries final : public Persistent, public RunObserver<Real, Dim> {
+ public:
+  VtkSeries(fs::path dir, long every, long last_step) : dir_(std::move(dir)), every_(every), last_(last_step) {}
+  bool enabled() const { return every_ > 0; }
+  bool empty() const { return pvd_.empty(); }
+
+  void on_step(const RunLoop<Real, Dim>& loop, const StepReport&, double) override {
+    if (every_ > 0 && (loop.clock.step % every_ == 0 || loop.clock.step == last_)) write(loop);
+  }
+
+  void write(const RunLoop<Real, Dim>& loop) {
+    const std::string name = fmt::format("particles_{:06d}.vtp", loop.clock.step);
+    write_file_atomic(dir_ / "vtk" / name, vtp_document(snapshot(loop)));
+    pvd_.push_back({loop.clock.t, "vtk/" + name});
+    write_file_atomic(dir_ / "particles.pvd", pvd_document(pvd_));
+  }
+
+  void save(CheckpointWriter& w) const override {
+    nlohmann::json p = nlohmann::json::array();
+    for (const auto& e : pvd_) p.push_back({e.time, e.file});
+    w.add_text("particles.pvd", p.dump());
+  }
+  void restore(const CheckpointReader& r) override {
+    try {
+      pvd_.clear();
+      for (const auto& e : nlohmann::json::parse(r.blob("particles.pvd")))
+        pvd_.push_back({e.at(0).get<double>(), e.at(1).get<std::string>()});
+    } catch (const nlohmann::json::exception& e) {
+      r.fail(std::string("the VTK series: ") + e.what());
+    }
+  }
+
+ private:
+  // Positions and fields in the scene's original particle order.
+  static VtkSnapshot snapshot(const RunLoop<Real, Dim>& loop) {
+    const Particles<Real, Dim>& P = loop.particles();
+    const std::size_t n = P.size();
+    const auto x = P[P.x()], u = P[P.u()];
+    const Real* rho = P[P.rho()];
+    const auto& id = P.ids();
+    VtkSnapshot v;
+    v.n = n;
+    v.single_precision = sizeof(Real) == 4;
+    v.points.assign(3 * n, 0.0);
+    v.velocity.assign(3 * n, 0.0);
+    v.density.resize(n);
+    v.pressure.resize(n);
+    v.id.resize(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      const std::size_t o = id[i];
+      for (int d = 0; d < Dim; ++d) {
+        v.points[3 * o + std::size_t(d)] = double(x[d][i]);
+        v.velocity[3 * o + std::size_t(d)] = double(u[d][i]);
+      }
+      v.density[o] = double(rho[i]);
+      v.pressure[o] = double(loop.model().pressure(rho[i]));
+      v.id[o] = std::uint32_t(o);
+    }
+    return v;
+  }
+
+  fs::path dir_;
+  long every_, last_;
+  std::vector<PvdEntry> pvd_;
+};
+
+// The run loop's own state: clock, ledger, statistics, and the carried particle fields by name.
+template <class Real, int Dim>
+class RunState final : public Persistent {
+ public:
+  explicit RunState(RunLoop<Real, Dim>& loop) : loop_(loop) {}
+
+  void save(CheckpointWriter& w) const override {
+    const Particles<Real, Dim>& P = loop_.particles();
+    const Ledger& l = loop_.ledger;
+    const std::array<double, 7> ledger{loop_.clock.t, l.E0, l.ek_int, l.ec_int, l.momentum_scale,
+                                       l.max_state_vs_int, l.max_momentum};
+    w.add_array("ledger", ledger.data(), ledger.size());
+    const std::array<long, 6> counts{loop_.clock.step, loop_.stats.sweeps, loop_.stats.sorts, loop_.stats.unconverged,
+                                     loop_.stats.iters_total, long(loop_.stats.iters_max)};
+    w.add_array("counts", counts.data(), counts.size());
+    w.add_array("worst_residual", &loop_.stats.worst_residual, 1);
+    const std::uint64_t n = P.size();
+    w.add_array("n", &n, 1);
+    w.add_array("id", P.ids().data(), P.size());
+    for (const auto& f : P.fields())
+      if (f.keep == Keep::carried) w.add_array("field." + f.name, f.values.data(), f.values.size());
+  }
+
+  void restore(const CheckpointReader& r) override {
+    Particles<Real, Dim>& P = loop_.particles();
+    if (r.real_bytes() != sizeof(Real) || r.dim() != std::uint32_t(Dim)) r.fail("precision or dimension mismatch");
+    const auto n = r.array<std::uint64_t>("n", 1)[0];
+    if (n != P.size()) r.fail("holds " + std::to_string(n) + " particles, the scene has " + std::to_string(P.size()));
+    const auto ledger = r.array<double>("ledger", 7);
+    const auto counts = r.array<long>("counts", 6);
+    loop_.clock.t = ledger[0];
+    Ledger& l = loop_.ledger;
+    l.E0 = ledger[1];
+    l.ek_int = ledger[2];
+    l.ec_int = ledger[3];
+    l.momentum_scale = ledger[4];
+    l.max_state_vs_int = ledger[5];
+    l.max_momentum = ledger[6];
+    loop_.clock.step = counts[0];
+    loop_.stats.sweeps = counts[1];
+    loop_.stats.sorts = counts[2];
+    loop_.stats.unconverged = counts[3];
+    loop_.stats.iters_total = counts[4];
+    loop_.stats.iters_max = int(counts[5]);
+    loop_.stats.worst_residual = r.array<double>("worst_residual", 1)[0];
+    const auto id = r.array<std::uint32_t>("id", P.size());
+    std::vector<bool> seen(P.size(), false);
+    for (std::size_t i = 0; i < P.size(); ++i) {
+      if (id[i] >= P.size() || seen[id[i]]) r.fail("particle ids are not a permutation");
+      seen[id[i]] = true;
+    }
+    std::copy(id.begin(), id.end(), P.ids().begin());
+    for (auto& f : P.fields()) {
+      if (f.keep != Keep::carried) continue;
+      const auto v = r.array<Real>("field." + f.name, P.size());
+      std::copy(v.begin(), v.end(), f.values.begin());
+    }
+    const auto& C = P;
+    try {
+      check_physical<Real, Dim>(C[P.x()], C[P.u()], C[P.rho()], P.size(), "the saved state");
+    } catch (const Diverged& e) {
+      r.fail(e.what());
+    }
+    l.now = loop_.model().energies(P);
+  }
+
+ private:
+  RunLoop<Real, Dim>& loop_;
+};
+
+}  // namespace impsph

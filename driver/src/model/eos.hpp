@@ -1,0 +1,45 @@
+#pragma once
+// The equations of state, picked by name (--eos). Each is a struct template over Real in eos/
+// with a name, a constructor from EosParams, and, written for a Real or an xsimd batch T:
+//   T pressure(T rho)
+//   double specific_energy(double rho)                     e_c = int p / rho^2, zero at rho0
+//   T energy_consistent_pressure(T rho_a, T rho_b)         rho_a rho_b (e_c(b) - e_c(a)) / (b - a)
+// The last is removable-singular at rho_a = rho_b and must be evaluated without cancellation.
+#include <stdexcept>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "model/eos/linear.hpp"
+
+namespace impsph {
+
+template <template <class> class... E>
+struct EosList {};
+
+// The registry: one entry per EOS.
+using Equations = EosList<LinearEos>;
+
+template <template <class> class... E>
+std::vector<std::string> eos_names(EosList<E...>) {
+  return {E<double>::name...};
+}
+inline std::vector<std::string> eos_names() { return eos_names(Equations{}); }
+
+// Calls f(Eos<Real>(params)) for the EOS called name.
+template <class Real, class F, template <class> class First, template <class> class... Rest>
+decltype(auto) with_eos(EosList<First, Rest...>, const std::string& name, const EosParams& params, F&& f) {
+  if (name == First<Real>::name) return f(First<Real>(params));
+  if constexpr (sizeof...(Rest) > 0) {
+    return with_eos<Real>(EosList<Rest...>{}, name, params, std::forward<F>(f));
+  } else {
+    throw std::invalid_argument("unknown equation of state '" + name + "'");
+  }
+}
+
+template <class Real, class F>
+decltype(auto) with_eos(const std::string& name, const EosParams& params, F&& f) {
+  return with_eos<Real>(Equations{}, name, params, std::forward<F>(f));
+}
+
+}  // namespace impsph

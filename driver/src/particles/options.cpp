@@ -1,0 +1,20 @@
+#include "particles/neighbourhood.hpp"
+
+namespace impsph {
+
+const options::Table<NeighbourSettings>& neighbour_options() {
+  using S = NeighbourSettings;
+  static const options::Table<S> rows = [] {
+    options::Table<S> t;
+    t.push_back(options::number("skin", &S::skin, "search skin in units of h")
+                    .require<double>([](double v) { return v >= 0 && v <= 8; }, "be in [0, 8] (units of h)"));
+    t.push_back(options::number("cells-per-radius", &S::cells_per_radius, "cell subdivision k (cell edge = radius / k)")
+                    .require<long long>([](long long v) { return v >= 1 && v <= 4; }, "be in [1, 4]"));
+    t.push_back(options::choice("rebuild", &S::rebuild, {{"auto", Rebuild::automatic}, {"always", Rebuild::always}},
+                                "re-sort only when particles moved beyond the skin, or before every sweep"));
+    return t;
+  }();
+  return rows;
+}
+
+}  // namespace impsph

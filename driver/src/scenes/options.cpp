@@ -1,0 +1,35 @@
+#include <cmath>
+
+#include <fmt/format.h>
+
+#include "scenes/scene.hpp"
+
+namespace impsph {
+
+const options::Table<SceneParams>& scene_options() {
+  using S = SceneParams;
+  static const options::Table<S> rows = [] {
+    options::Table<S> t;
+    auto scene = options::choice("scene", &S::name, options::same_names(scene_names()), "scene to run");
+    scene.positional = true;
+    t.push_back(scene);
+    t.push_back(options::number("dim", &S::dim, "dimension").require<long long>([](long long v) { return v == 2 || v == 3; },
+                                                                                   "be 2 or 3"));
+    t.push_back(options::number("nx", &S::nx, "particles across the box (even)")
+                    .require<long long>([](long long v) { return v >= 2 && v % 2 == 0; }, "be even and >= 2")
+                    .check([](const S& s) { return std::pow(double(s.nx), s.dim) < 2e9; },
+                           [](const S& s) {
+                             return fmt::format("--nx {} in {}D gives {:.3g} particles, more than impsph indexes (2e9)",
+                                                s.nx, s.dim, std::pow(double(s.nx), s.dim));
+                           }));
+    t.push_back(options::number("hdx", &S::hdx, "smoothing length over particle spacing")
+                    .require<double>([](double v) { return v > 0; }, "be > 0")
+                    .require<double>([](double v) { return v <= 16; }, "be at most 16"));
+    t.push_back(options::number("mach", &S::mach, "Mach number U / c0")
+                    .require<double>([](double v) { return v > 0 && v < 1; }, "be in (0, 1)"));
+    return t;
+  }();
+  return rows;
+}
+
+}  // namespace impsph

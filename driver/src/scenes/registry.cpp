@@ -1,0 +1,28 @@
+#include <stdexcept>
+
+#include "scenes/scene.hpp"
+
+namespace impsph {
+
+Scene normal_impact(const SceneParams&);
+
+const std::vector<SceneEntry>& scenes() {
+  static const std::vector<SceneEntry> list = {
+      {"normal-impact", "two halves of a square of fluid hitting each other head on", normal_impact},
+  };
+  return list;
+}
+
+std::vector<std::string> scene_names() {
+  std::vector<std::string> n;
+  for (const auto& s : scenes()) n.push_back(s.name);
+  return n;
+}
+
+Scene make_scene(const SceneParams& p) {
+  for (const auto& s : scenes())
+    if (p.name == s.name) return s.make(p);
+  throw std::invalid_argument("unknown scene '" + p.name + "'");
+}
+
+}  // namespace impsph

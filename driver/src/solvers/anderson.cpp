@@ -1,0 +1,342 @@
+// Anderson acceleration (type II, Walker & Ni 2011) of a fixed point z = G(z) over K components.
+//
+// Unknowns are weighted (the problem's weights: the IMP's a by dt/c0, d by dt/rho0) so that the
+// least-squares norm is the acoustic energy norm. With f = G(z) - z and the last m differences
+// dF, dG of f and G:
+//   gamma = argmin |f_k - dF gamma|,   z_k+1 = G_k - dG gamma - (1 - beta) (f_k - dF gamma)
+// For a linear map with a skew-adjoint Jacobian (spectrum i beta) this is GMRES on I - J: the
+// error falls like B / (1 + sqrt(1 + B^2)) per sweep instead of relaxation's B / sqrt(1 + B^2)
+// (B the spectral radius, ~CFL for the IMP).
+//
+// Safeguards: the Gram matrix dF^T dF is kept incrementally (one fused pass of dot products per
+// iteration, summed in fixed chunks: thread-count independent); columns are dropped, oldest
+// first, while its Jacobi-scaled condition number exceeds 1e12. The best iterate of the step is
+// kept: when the residual grows past twice the best, the history restarts from the best iterate
+// with the damping halved (down to 1e-3), so the method degrades towards a convergent relaxation
+// instead of diverging. An iterate outside the map's domain is pulled back towards the previous
+// one by halving.
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include <Eigen/Dense>
+
+#include "impsph/reduce.hpp"
+#include "solvers/fixed_point.hpp"
+
+namespace impsph {
+
+namespace {
+
+template <class Real>
+class Anderson final : public FixedPointSolver<Real> {
+ public:
+  Anderson(FieldStore<Real>& store, int components, int depth, double damping)
+      : store_(store), k_(components), m_(depth), beta_(damping), gram_(depth, depth) {
+    auto alloc = [&](const std::string& name) {
+      std::vector<FieldId> b;
+      for (int c = 0; c < k_; ++c) b.push_back(store.add("anderson." + name + "." + std::to_string(c), Keep::scratch));
+      return b;
+    };
+    for (int j = 0; j < m_; ++j) dF_.push_back(alloc("dF" + std::to_string(j)));
+    for (int j = 0; j < m_; ++j) dG_.push_back(alloc("dG" + std::to_string(j)));
+    f_prev_ = alloc("f_prev");
+    g_prev_ = alloc("g_prev");
+    z_prev_ = alloc("z_prev");
+    z_best_ = alloc("z_best");
+    f_best_ = alloc("f_best");
+  }
+
+  void start(const FixedPointProblem<Real>& problem) override {
+    problem_ = problem;
+    count_ = 0;
+    head_ = 0;
+    have_prev_ = false;
+    best_ = std::numeric_limits<double>::infinity();
+    step_beta_ = beta_;
+    since_best_ = 0;
+  }
+
+  SolverCounts counts() const override { return counts_; }
+
+  // The best evaluated iterate of the step (unweighted), for a step that did not converge: its
+  // next iterate would be an extrapolation nobody evaluated.
+  void finish_unconverged(const Block<Real>& z) override {
+    if (!std::isfinite(best_)) return;
+    const std::vector<double>& w = problem_.weights;
+    const auto zb = ptrs(z_best_);
+    const long long n = (long long)z.n;
+#pragma omp parallel for schedule(static)
+    for (long long i = 0; i < n; ++i)
+      for (int c = 0; c < k_; ++c) z.c[std::size_t(c)][i] = Real(double(zb[std::size_t(c)][i]) / w[std::size_t(c)]);
+  }
+
+  void update(const Block<Real>& z, const Block<Real>& g, int, double) override {
+    const std::vector<double>& w = problem_.weights;
+    const std::size_t n = z.n;
+    const int slot = head_;
+    const bool push = have_prev_;
+    // One pass per component: f_k, G_k (weighted), the new difference column, the previous iterate.
+    for (int c = 0; c < k_; ++c) {
+      const Real* zc = z.c[std::size_t(c)];
+      const Real* gc = g.c[std::size_t(c)];
+      Real* fp = store_.data(f_prev_[std::size_t(c)]);
+      Real* gp = store_.data(g_prev_[std::size_t(c)]);
+      Real* zp = store_.data(z_prev_[std::size_t(c)]);
+      Real* df = store_.data(dF_[std::size_t(slot)][std::size_t(c)]);
+      Real* dg = store_.data(dG_[std::size_t(slot)][std::size_t(c)]);
+      const double wc = w[std::size_t(c)];
+#pragma omp parallel for simd schedule(static)
+      for (std::size_t i = 0; i < n; ++i) {
+        const double zw = double(zc[i]) * wc, gw = double(gc[i]) * wc, f = gw - zw;
+        if (push) {
+          df[i] = Real(f - double(fp[i]));
+          dg[i] = Real(gw - double(gp[i]));
+        }
+        fp[i] = Real(f);
+        gp[i] = Real(gw);
+        zp[i] = Real(zw);
+      }
+    }
+    if (push) {
+      count_ = std::min(count_ + 1, m_);
+      head_ = (head_ + 1) % m_;
+    }
+    have_prev_ = true;
+
+    // Gram column of the new difference and the right-hand side dF^T f, with |f|^2: one pass.
+    const std::vector<int> cols = columns();
+    const int nc = int(cols.size());
+    std::vector<double> dots = multi_dot(n, nc, push, slot, cols);
+    const double fnorm = std::sqrt(dots.back());
+    if (push)
+      for (int j = 0; j < nc; ++j) gram_(cols[std::size_t(j)], slot) = gram_(slot, cols[std::size_t(j)]) = dots[std::size_t(j)];
+    std::vector<double> rhs(dots.begin() + (push ? nc : 0), dots.begin() + (push ? 2 * nc : nc));
+
+    if (fnorm > 2.0 * best_) {
+      // Growth: back to the best iterate, a damped plain step from there, fresh history.
+      ++counts_.restarts;
+      count_ = 0;
+      have_prev_ = false;
+      step_beta_ = std::max(0.5 * step_beta_, 1e-3);
+      restart_from_best(z);
+      keep_in_domain(z);
+      return;
+    }
+    if (fnorm <= best_) {
+      if (fnorm < 0.99 * best_) since_best_ = 0;
+      best_ = fnorm;
+      copy(z_prev_, z_best_, n);
+      copy(f_prev_, f_best_, n);
+    }
+    if (++since_best_ > m_) {
+      // Stagnation: the history describes a map the iterates have left (the problem is not
+      // affine at this scale); start collecting differences afresh from here.
+      ++counts_.restarts;
+      since_best_ = 0;
+      count_ = 0;
+    }
+
+    const std::vector<double> gamma = solve(rhs);
+    next_iterate(z, columns(), gamma);  // columns() after any drops
+    keep_in_domain(z);
+  }
+
+ private:
+  using Fields = std::vector<FieldId>;  // one per component
+
+  std::vector<Real*> ptrs(const Fields& f) const {
+    std::vector<Real*> p;
+    for (const FieldId id : f) p.push_back(store_.data(id));
+    return p;
+  }
+
+  // Valid history slots, oldest first.
+  std::vector<int> columns() const {
+    std::vector<int> c;
+    for (int k = count_; k >= 1; --k) c.push_back(((head_ - k) % m_ + m_) % m_);
+    return c;
+  }
+
+  // dots = [dF_j . dF_slot (if push), dF_j . f (j in cols), f . f], summed block by block in a
+  // fixed order (thread-count independent); within a block one column at a time, so every inner
+  // loop is a plain dot product the compiler vectorises.
+  std::vector<double> multi_dot(std::size_t n, int nc, bool push, int slot, const std::vector<int>& cols) const {
+    const int nd = (push ? 2 * nc : nc) + 1;
+    const auto f = ptrs(f_prev_);
+    const auto dslot = ptrs(dF_[std::size_t(slot)]);
+    std::vector<std::vector<Real*>> dcols;
+    for (int j = 0; j < nc; ++j) dcols.push_back(ptrs(dF_[std::size_t(cols[std::size_t(j)])]));
+    return reduce_in_chunks(
+        n, std::vector<double>(std::size_t(nd), 0.0),
+        [&](std::size_t i0, std::size_t i1, std::vector<double>& s) {
+          const std::size_t len = i1 - i0;
+          for (int c = 0; c < k_; ++c) {
+            const Real* fc = f[std::size_t(c)] + i0;
+            s[std::size_t(nd - 1)] += dot(fc, fc, len);
+            for (int j = 0; j < nc; ++j) {
+              const Real* fj = dcols[std::size_t(j)][std::size_t(c)] + i0;
+              if (push) s[std::size_t(j)] += dot(fj, dslot[std::size_t(c)] + i0, len);
+              s[std::size_t((push ? nc : 0) + j)] += dot(fj, fc, len);
+            }
+          }
+        },
+        [](std::vector<double>& total, const std::vector<double>& s) {
+          for (std::size_t k = 0; k < s.size(); ++k) total[k] += s[k];
+        });
+  }
+
+  // Eight interleaved partial sums combined pairwise: an association fixed in the source, which
+  // the compiler vectorises without changing (an omp simd reduction lets every build choose its
+  // own, and the sanitizer build chose differently from Release).
+  static double dot(const Real* a, const Real* b, std::size_t n) {
+    double s[8] = {};
+    std::size_t i = 0;
+    for (; i + 8 <= n; i += 8)
+      for (int l = 0; l < 8; ++l) s[l] += double(a[i + l]) * double(b[i + l]);
+    for (int l = 0; i < n; ++i, ++l) s[l] += double(a[i]) * double(b[i]);
+    return ((s[0] + s[1]) + (s[2] + s[3])) + ((s[4] + s[5]) + (s[6] + s[7]));
+  }
+
+  // Least squares through the Jacobi-scaled normal equations; drops the oldest columns while
+  // ill-conditioned. Returns gamma for columns() after the drops (oldest first).
+  std::vector<double> solve(std::vector<double> rhs) {
+    while (count_ > 0) {
+      const std::vector<int> cols = columns();
+      const int nc = int(cols.size());
+      Eigen::MatrixXd H(nc, nc);
+      Eigen::VectorXd b(nc), s(nc);
+      for (int i = 0; i < nc; ++i) {
+        const double gii = gram_(cols[std::size_t(i)], cols[std::size_t(i)]);
+        s(i) = gii > 0 ? 1.0 / std::sqrt(gii) : 0.0;
+      }
+      for (int i = 0; i < nc; ++i) {
+        b(i) = s(i) * rhs[std::size_t(i)];
+        for (int j = 0; j < nc; ++j) H(i, j) = s(i) * gram_(cols[std::size_t(i)], cols[std::size_t(j)]) * s(j);
+      }
+      Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(H);
+      const double lmax = eig.eigenvalues().maxCoeff(), lmin = eig.eigenvalues().minCoeff();
+      if (eig.info() == Eigen::Success && lmin > 1e-12 * lmax && lmax > 0) {
+        const Eigen::VectorXd y =
+            eig.eigenvectors() * ((eig.eigenvectors().transpose() * b).array() / eig.eigenvalues().array()).matrix();
+        std::vector<double> coeffs(static_cast<std::size_t>(nc));
+        for (int i = 0; i < nc; ++i) coeffs[std::size_t(i)] = s(i) * y(i);
+        return coeffs;
+      }
+      --count_;  // the oldest column goes
+      rhs.erase(rhs.begin());
+      ++counts_.dropped;
+    }
+    return {};
+  }
+
+  void copy(const Fields& from, const Fields& to, std::size_t n) const {
+    for (int c = 0; c < k_; ++c) {
+      const Real* src = store_.data(from[std::size_t(c)]);
+      Real* dst = store_.data(to[std::size_t(c)]);
+#pragma omp parallel for simd schedule(static)
+      for (std::size_t i = 0; i < n; ++i) dst[i] = src[i];
+    }
+  }
+
+  // z = z_best + beta f_best: a damped plain step from the best iterate.
+  void restart_from_best(const Block<Real>& z) {
+    const std::vector<double>& w = problem_.weights;
+    const auto zb = ptrs(z_best_), fb = ptrs(f_best_);
+    const long long n = (long long)z.n;
+#pragma omp parallel for schedule(static)
+    for (long long i = 0; i < n; ++i)
+      for (int c = 0; c < k_; ++c) {
+        const double v = double(zb[std::size_t(c)][i]) + step_beta_ * double(fb[std::size_t(c)][i]);
+        z.c[std::size_t(c)][i] = Real(v / w[std::size_t(c)]);
+      }
+  }
+
+  // z_k+1 = G_k - dG gamma - (1 - beta)(f_k - dF gamma), unweighted back into z; block by block,
+  // one column at a time (axpy loops the compiler vectorises).
+  void next_iterate(const Block<Real>& z, const std::vector<int>& cols, const std::vector<double>& gamma) {
+    const std::vector<double>& w = problem_.weights;
+    const int nc = int(cols.size());
+    const double keep = 1.0 - step_beta_;
+    const auto gp = ptrs(g_prev_), fp = ptrs(f_prev_);
+    std::vector<std::vector<Real*>> dg, df;
+    for (int j = 0; j < nc; ++j) {
+      dg.push_back(ptrs(dG_[std::size_t(cols[std::size_t(j)])]));
+      df.push_back(ptrs(dF_[std::size_t(cols[std::size_t(j)])]));
+    }
+    const std::size_t n = z.n;
+    const long long nchunks = (long long)((n + reduction_chunk - 1) / reduction_chunk);
+#pragma omp parallel for schedule(static)
+    for (long long ch = 0; ch < nchunks; ++ch) {
+      const std::size_t i0 = std::size_t(ch) * reduction_chunk, len = std::min(n, i0 + reduction_chunk) - i0;
+      double v[reduction_chunk];
+      for (int c = 0; c < k_; ++c) {
+        const Real* g = gp[std::size_t(c)] + i0;
+        const Real* f = fp[std::size_t(c)] + i0;
+        for (std::size_t i = 0; i < len; ++i) v[i] = double(g[i]) - keep * double(f[i]);
+        for (int j = 0; j < nc; ++j) {
+          const Real* dgj = dg[std::size_t(j)][std::size_t(c)] + i0;
+          const Real* dfj = df[std::size_t(j)][std::size_t(c)] + i0;
+          const double gj = gamma[std::size_t(j)];
+#pragma omp simd
+          for (std::size_t i = 0; i < len; ++i) v[i] -= gj * (double(dgj[i]) - keep * double(dfj[i]));
+        }
+        Real* out = z.c[std::size_t(c)] + i0;
+        const double inv_w = 1.0 / w[std::size_t(c)];
+        for (std::size_t i = 0; i < len; ++i) out[i] = Real(v[i] * inv_w);
+      }
+    }
+  }
+
+  // Halve the step back towards z_k until every entry lies in the map's domain; after 30
+  // halvings (a step 1e-9 of the proposal) fall back to z_k itself and clear the history.
+  void keep_in_domain(const Block<Real>& z) {
+    if (!problem_.outside) return;
+    const std::vector<double>& w = problem_.weights;
+    const auto zp = ptrs(z_prev_);
+    const long long n = (long long)z.n;
+    for (int halvings = 0; halvings <= 30; ++halvings) {
+      if (problem_.outside(z) == 0) return;
+      ++counts_.backtracks;
+      const bool last = halvings == 30;
+#pragma omp parallel for schedule(static)
+      for (long long i = 0; i < n; ++i)
+        for (int c = 0; c < k_; ++c) {
+          const Real z0 = Real(double(zp[std::size_t(c)][i]) / w[std::size_t(c)]);
+          Real& zi = z.c[std::size_t(c)][i];
+          zi = last ? z0 : z0 + Real(0.5) * (zi - z0);
+        }
+      if (last) count_ = 0;
+    }
+  }
+
+  FieldStore<Real>& store_;
+  int k_, m_;
+  double beta_;
+  FixedPointProblem<Real> problem_;
+  std::vector<Fields> dF_, dG_;  // ring buffers of differences (weighted)
+  Fields f_prev_, g_prev_, z_prev_, z_best_, f_best_;
+  Eigen::MatrixXd gram_;  // dF_i . dF_j, indexed by ring slot
+  int count_ = 0, head_ = 0;
+  bool have_prev_ = false;
+  double best_ = std::numeric_limits<double>::infinity();
+  double step_beta_ = 1.0;  // the damping in use this step (halved at every restart)
+  int since_best_ = 0;      // iterations since the best residual last fell by 1 %
+  SolverCounts counts_;
+};
+
+}  // namespace
+
+template <class Real>
+std::unique_ptr<FixedPointSolver<Real>> make_anderson(const SolverSettings& s, FieldStore<Real>& store,
+                                                      int components) {
+  return std::make_unique<Anderson<Real>>(store, components, s.anderson_depth, s.anderson_damping);
+}
+
+template std::unique_ptr<FixedPointSolver<float>> make_anderson(const SolverSettings&, FieldStore<float>&, int);
+template std::unique_ptr<FixedPointSolver<double>> make_anderson(const SolverSettings&, FieldStore<double>&, int);
+
+}  // namespace impsph

@@ -1,0 +1,83 @@
+#pragma once
+// Fixed-point solvers for z = G(z), where z is K flat arrays of n values (the IMP: the mid-point
+// rates a_0..a_Dim-1 and d of every particle). A solver sees only the arrays:
+//
+//   start(problem)             a new step: the norm's weights and the map's domain
+//   update(z, G(z), residual)  overwrites z with the next iterate
+//   finish_unconverged(z)      the iterate a step that ran out of iterations ends on
+//
+// The caller evaluates G. Solvers keep their history in fields of a FieldStore (the particles),
+// so a re-sort in mid-step reorders it with everything else. They are compiled in their own .cpp
+// files; solvers/registry.cpp lists them by name (--solver).
+#include <cstddef>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "options/options.hpp"
+#include "particles/particles.hpp"
+
+namespace impsph {
+
+// K arrays of n values: an iterate or a value of the map.
+template <class Real>
+struct Block {
+  std::vector<Real*> c;
+  std::size_t n = 0;
+};
+
+template <class Real>
+struct FixedPointProblem {
+  // Per component: the weight that makes the components comparable (the IMP: dt/c0 for the
+  // velocity rates, dt/rho0 for the density rate), so that |w z| is the acoustic energy norm.
+  std::vector<double> weights;
+  // How many entries of an iterate lie outside the map's domain (0: G can be evaluated there).
+  std::function<long long(const Block<Real>&)> outside;
+};
+
+struct SolverCounts {
+  long restarts = 0;    // history cleared after residual growth or stagnation
+  long dropped = 0;     // history columns dropped for conditioning
+  long backtracks = 0;  // halvings to stay in the map's domain
+};
+
+template <class Real>
+class FixedPointSolver {
+ public:
+  virtual ~FixedPointSolver() = default;
+  virtual void start(const FixedPointProblem<Real>& problem) = 0;
+  // z: the current iterate, g = G(z); iteration counts from 0 within the step; residual is the
+  // caller's measure of G(z) - z (the 95th percentile of the per-particle residual).
+  virtual void update(const Block<Real>& z, const Block<Real>& g, int iteration, double residual) = 0;
+  virtual void finish_unconverged(const Block<Real>&) {}
+  // The relaxation factor in use (0 for solvers that do not relax).
+  virtual double relax_factor() const { return 0; }
+  virtual SolverCounts counts() const { return {}; }
+};
+
+enum class Relaxation { fixed, automatic };
+
+struct SolverSettings {
+  std::string solver = "relax";
+  Relaxation relax = Relaxation::fixed;
+  double alpha = 0.0;   // relaxation factor (auto: its starting value f0)
+  double mindec = 0.2;  // auto: f grows after an iteration whose residual fell by less than this factor
+  double inc = 0.25;    // auto: f <- inc + (1 - inc) f
+  int anderson_depth = 10;
+  double anderson_damping = 0.5;
+};
+const options::Table<SolverSettings>& solver_options();
+
+struct SolverEntry {
+  const char* name;
+  const char* description;
+};
+const std::vector<SolverEntry>& solvers();
+std::vector<std::string> solver_names();
+
+// A solver for K components of store.size() values; it registers its history in store.
+template <class Real>
+std::unique_ptr<FixedPointSolver<Real>> make_solver(const SolverSettings& s, FieldStore<Real>& store, int components);
+
+}  // namespace impsph

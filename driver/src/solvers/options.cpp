@@ -1,0 +1,29 @@
+#include <cmath>
+
+#include "solvers/fixed_point.hpp"
+
+namespace impsph {
+
+const options::Table<SolverSettings>& solver_options() {
+  using S = SolverSettings;
+  static const options::Table<S> rows = [] {
+    options::Table<S> t;
+    t.push_back(options::choice("solver", &S::solver, options::same_names(solver_names()), "IMP fixed-point solver"));
+    t.push_back(options::choice("relax", &S::relax, {{"fixed", Relaxation::fixed}, {"auto", Relaxation::automatic}},
+                                "relaxation rule"));
+    t.push_back(options::number("alpha", &S::alpha, "relaxation factor (auto: its starting value)")
+                    .require<double>([](double v) { return v >= 0 && v < 1; }, "be in [0, 1)"));
+    t.push_back(options::number("mindec", &S::mindec, "auto relaxation: minimum residual decrease factor")
+                    .require<double>([](double v) { return std::isfinite(v) && v > 0; }, "be a finite number > 0"));
+    t.push_back(options::number("inc", &S::inc, "auto relaxation: f <- inc + (1 - inc) f")
+                    .require<double>([](double v) { return v > 0 && v <= 1; }, "be in (0, 1]"));
+    t.push_back(options::number("anderson-depth", &S::anderson_depth, "Anderson: differences kept (m)")
+                    .require<long long>([](long long v) { return v >= 1 && v <= 100; }, "be in [1, 100]"));
+    t.push_back(options::number("anderson-damping", &S::anderson_damping, "Anderson: damping beta in (0, 1]")
+                    .require<double>([](double v) { return v > 0 && v <= 1; }, "be in (0, 1]"));
+    return t;
+  }();
+  return rows;
+}
+
+}  // namespace impsph
