@@ -1,0 +1,180 @@
+// The fixed-point solvers on their own, on small linear maps z -> A z + b held in a plain field
+// store: no particles, no SPH. This is the interface a new solver is written against.
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include <Eigen/Dense>
+#include <gtest/gtest.h>
+
+#include "solvers/fixed_point.hpp"
+
+namespace impsph {
+namespace {
+
+class PlainStore final : public FieldStore<double> {
+ public:
+  explicit PlainStore(std::size_t n) : n_(n) {}
+  FieldId add(const std::string&, Keep) override {
+    fields_.emplace_back(n_, 0.0);
+    return FieldId{int(fields_.size()) - 1};
+  }
+  double* data(FieldId f) override { return fields_[std::size_t(f.index)].data(); }
+  std::size_t size() const override { return n_; }
+
+ private:
+  std::size_t n_;
+  std::vector<std::vector<double>> fields_;
+};
+
+// z = A z + b over K components of n values each, stacked as one vector of K n.
+struct LinearMap {
+  Eigen::MatrixXd A;
+  Eigen::VectorXd b;
+  Eigen::VectorXd operator()(const Eigen::VectorXd& z) const { return A * z + b; }
+};
+
+// A skew-symmetric A = Q S Q^T with S block-diagonal [[0, beta], [-beta, 0]], beta in
+// [lo, hi], Q a random orthogonal matrix: the spectrum is +-i beta, as for the IMP's acoustic map.
+LinearMap skew_map(int size, double lo, double hi, unsigned seed) {
+  std::mt19937 gen(seed);
+  std::uniform_real_distribution<double> uni(-1.0, 1.0), beta(lo, hi);
+  Eigen::MatrixXd S = Eigen::MatrixXd::Zero(size, size);
+  for (int k = 0; k + 1 < size; k += 2) {
+    const double bk = beta(gen);
+    S(k, k + 1) = bk;
+    S(k + 1, k) = -bk;
+  }
+  Eigen::MatrixXd R(size, size);
+  for (int i = 0; i < size; ++i)
+    for (int j = 0; j < size; ++j) R(i, j) = uni(gen);
+  const Eigen::HouseholderQR<Eigen::MatrixXd> qr(R);
+  const Eigen::MatrixXd Q = qr.householderQ();
+  LinearMap m{Q * S * Q.transpose(), Eigen::VectorXd(size)};
+  for (int i = 0; i < size; ++i) m.b(i) = uni(gen);
+  return m;
+}
+
+// The GMRES iterates x_0..x_k for (I - A) x = b from x_0: x_j minimises |b - (I - A) x| over
+// x_0 + the Krylov space of dimension j (Arnoldi with modified Gram-Schmidt, dense least squares).
+std::vector<Eigen::VectorXd> gmres_iterates(const LinearMap& g, const Eigen::VectorXd& x0, int k) {
+  const int n = int(x0.size());
+  const Eigen::MatrixXd M = Eigen::MatrixXd::Identity(n, n) - g.A;
+  const Eigen::VectorXd r0 = g.b - M * x0;
+  const double beta = r0.norm();
+  Eigen::MatrixXd V = Eigen::MatrixXd::Zero(n, k + 1), H = Eigen::MatrixXd::Zero(k + 1, k);
+  V.col(0) = r0 / beta;
+  std::vector<Eigen::VectorXd> xs{x0};
+  for (int j = 0; j < k; ++j) {
+    Eigen::VectorXd w = M * V.col(j);
+    for (int i = 0; i <= j; ++i) {
+      H(i, j) = V.col(i).dot(w);
+      w -= H(i, j) * V.col(i);
+    }
+    H(j + 1, j) = w.norm();
+    V.col(j + 1) = w / H(j + 1, j);
+    Eigen::VectorXd e = Eigen::VectorXd::Zero(j + 2);
+    e(0) = beta;
+    const Eigen::VectorXd y = H.topLeftCorner(j + 2, j + 1).colPivHouseholderQr().solve(e);
+    xs.push_back(x0 + V.leftCols(j + 1) * y);
+  }
+  return xs;
+}
+
+// Runs a solver from z0 for `iters` updates; returns the iterates z_0..z_iters.
+std::vector<Eigen::VectorXd> iterate(FixedPointSolver<double>& solver, PlainStore& store, int components,
+                                     const LinearMap& g, const Eigen::VectorXd& z0, int iters) {
+  const std::size_t n = store.size();
+  std::vector<FieldId> z, gz;
+  for (int c = 0; c < components; ++c) {
+    z.push_back(store.add("z", Keep::scratch));
+    gz.push_back(store.add("g", Keep::scratch));
+  }
+  auto block = [&](const std::vector<FieldId>& ids) {
+    Block<double> b;
+    b.n = n;
+    for (FieldId f : ids) b.c.push_back(store.data(f));
+    return b;
+  };
+  auto get = [&](const std::vector<FieldId>& ids) {
+    Eigen::VectorXd v(components * int(n));
+    for (int c = 0; c < components; ++c)
+      for (std::size_t i = 0; i < n; ++i) v(c * int(n) + int(i)) = store.data(ids[std::size_t(c)])[i];
+    return v;
+  };
+  auto put = [&](const std::vector<FieldId>& ids, const Eigen::VectorXd& v) {
+    for (int c = 0; c < components; ++c)
+      for (std::size_t i = 0; i < n; ++i) store.data(ids[std::size_t(c)])[i] = v(c * int(n) + int(i));
+  };
+  FixedPointProblem<double> problem;
+  problem.weights.assign(std::size_t(components), 1.0);
+  solver.start(problem);
+  put(z, z0);
+  std::vector<Eigen::VectorXd> zs{z0};
+  for (int k = 0; k < iters; ++k) {
+    const Eigen::VectorXd zk = get(z);
+    put(gz, g(zk));
+    solver.update(block(z), block(gz), k, (g(zk) - zk).norm());
+    zs.push_back(get(z));
+  }
+  return zs;
+}
+
+// Walker & Ni (2011): type-II Anderson with full depth and no damping applied to a linear map
+// is GMRES on (I - A) z = b: its iterates are z_k+1 = G(x_k), x_k the GMRES iterates from the
+// same start, so its residuals follow GMRES's. Spectrum +-i [0.5, 0.9]: the residual never
+// doubles (no safeguard restart) and 12 iterations stay far from the dimension 40 (no column
+// dropped for conditioning). The iterates agree to rounding of the two least-squares solves
+// (1e-9 relative, conditioning of the Gram matrix included).
+TEST(Anderson, ReproducesGmresOnASkewSymmetricMap) {
+  const int components = 2, n = 20, iters = 12;
+  const LinearMap g = skew_map(components * n, 0.5, 0.9, 3u);
+  const Eigen::VectorXd z0 = Eigen::VectorXd::Zero(components * n);
+  SolverSettings s;
+  s.solver = "anderson";
+  s.anderson_depth = 50;
+  s.anderson_damping = 1.0;
+  PlainStore store(n);
+  auto anderson = make_solver<double>(s, store, components);
+  const auto zs = iterate(*anderson, store, components, g, z0, iters);
+  const auto xs = gmres_iterates(g, z0, iters);
+  const Eigen::MatrixXd I = Eigen::MatrixXd::Identity(components * n, components * n);
+  double last = INFINITY;
+  for (int k = 0; k < iters; ++k) {
+    const Eigen::VectorXd expect = g(xs[std::size_t(k)]);
+    EXPECT_LT((zs[std::size_t(k + 1)] - expect).norm(), 1e-9 * expect.norm()) << "iteration " << k;
+    // GMRES residuals never grow.
+    const double r = (g.b - (I - g.A) * xs[std::size_t(k)]).norm();
+    EXPECT_LE(r, last * (1 + 1e-12));
+    last = r;
+  }
+  EXPECT_LT(last, 1e-2 * (g.b - (I - g.A) * z0).norm());  // it did converge
+  EXPECT_EQ(anderson->counts().restarts, 0);
+  EXPECT_EQ(anderson->counts().dropped, 0);
+}
+
+// Relaxation with factor f is the stationary iteration z <- f z + (1 - f)(A z + b): after k
+// updates the error is ((f I + (1 - f) A)^k)(z_0 - z*), exactly (up to rounding).
+TEST(Relaxation, IsTheStationaryIteration) {
+  const int components = 3, n = 5, iters = 8;
+  const LinearMap g = skew_map(components * n, 0.2, 0.6, 9u);
+  const int size = components * n;
+  const Eigen::MatrixXd I = Eigen::MatrixXd::Identity(size, size);
+  const Eigen::VectorXd zstar = (I - g.A).lu().solve(g.b);
+  const Eigen::VectorXd z0 = Eigen::VectorXd::Constant(size, 0.3);
+  SolverSettings s;
+  s.alpha = 0.4;
+  PlainStore store(n);
+  auto relax = make_solver<double>(s, store, components);
+  const auto zs = iterate(*relax, store, components, g, z0, iters);
+  const Eigen::MatrixXd T = s.alpha * I + (1 - s.alpha) * g.A;
+  Eigen::VectorXd e = z0 - zstar;
+  for (int k = 1; k <= iters; ++k) {
+    e = T * e;
+    EXPECT_LT((zs[std::size_t(k)] - zstar - e).norm(), 1e-13) << k;
+  }
+  EXPECT_DOUBLE_EQ(relax->relax_factor(), 0.4);
+}
+
+}  // namespace
+}  // namespace impsph
