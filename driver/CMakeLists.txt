@@ -7,20 +7,15 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 
 add_library(impsph_driver STATIC
   src/options/options.cpp
-  src/model/options.cpp
-  src/particles/options.cpp
-  src/scenes/options.cpp
+  src/model/model.cpp
   src/scenes/registry.cpp
   src/scenes/normal_impact.cpp
-  src/solvers/options.cpp
   src/solvers/registry.cpp
   src/solvers/relaxation.cpp
   src/solvers/anderson.cpp
-  src/integrators/options.cpp
   src/integrators/registry.cpp
   src/integrators/imp.cpp
   src/integrators/explicit.cpp
-  src/io/options.cpp
   src/io/output.cpp
   src/io/checkpoint.cpp
   src/app/run_config.cpp

@@ -15,7 +15,7 @@ struct Assembly {
       : config(c), scene(make_scene(c.scene)), particles(scene.count) {
     fill_particles();
     ModelSpec spec;
-    spec.settings = c.model;
+    spec.eos.settings = c.model;
     spec.eos.c0 = scene.c0;
     spec.eos.rho0 = scene.rho0;
     spec.h = scene.h;

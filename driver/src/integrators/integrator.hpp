@@ -11,26 +11,12 @@
 #include <vector>
 
 #include "model/model.hpp"
-#include "options/options.hpp"
+#include "integrators/settings.hpp"
 #include "particles/neighbourhood.hpp"
 #include "particles/particles.hpp"
 #include "solvers/fixed_point.hpp"
 
 namespace impsph {
-
-enum class MidPositions { mid, start };
-
-struct IntegratorSettings {
-  std::string scheme = "imp-geometric";
-  MidPositions positions = MidPositions::mid;
-  double tol = 1e-8;     // on the 95th percentile of the per-particle residual
-  double tol_max = -1;   // on the largest per-particle residual (-1: 100 tol)
-  double tol_power = std::numeric_limits<double>::infinity();  // on the power residual (inf: off)
-  int max_iters = 50;
-
-  double effective_tol_max() const { return tol_max < 0 ? 100.0 * tol : tol_max; }
-};
-const options::Table<IntegratorSettings>& integrator_options();
 
 struct StepReport {
   int iters = 1;              // fixed-point iterations (explicit schemes: 1)
@@ -70,7 +56,6 @@ struct SchemeEntry {
   const char* description;
 };
 const std::vector<SchemeEntry>& schemes();
-std::vector<std::string> scheme_names();
 // False for an unknown name too.
 bool is_implicit(const std::string& scheme);
 

@@ -7,20 +7,9 @@
 #include <string>
 #include <vector>
 
-#include "options/options.hpp"
+#include "io/settings.hpp"
 
 namespace impsph {
-
-// Where and what a run writes.
-struct OutputSettings {
-  std::string out;  // the run's directory
-  bool log_residuals = false;
-  long vtk_every = 0;
-  long checkpoint_every = 0;
-  bool quiet = false;
-  double progress_interval = 2.0;  // seconds between progress lines and file updates
-};
-const options::Table<OutputSettings>& output_options();
 
 // Writes content to path atomically; throws std::runtime_error naming the path and the reason.
 void write_file_atomic(const std::filesystem::path& path, const std::string& content);

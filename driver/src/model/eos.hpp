@@ -10,6 +10,8 @@
 #include <utility>
 #include <vector>
 
+#include "model/settings.hpp"
+
 #include "model/eos/linear.hpp"
 
 namespace impsph {
@@ -24,7 +26,7 @@ template <template <class> class... E>
 std::vector<std::string> eos_names(EosList<E...>) {
   return {E<double>::name...};
 }
-inline std::vector<std::string> eos_names() { return eos_names(Equations{}); }
+
 
 // Calls f(Eos<Real>(params)) for the EOS called name.
 template <class Real, class F, template <class> class First, template <class> class... Rest>

@@ -18,7 +18,6 @@
 #include "impsph/reduce.hpp"
 #include "impsph/wendland.hpp"
 #include "model/eos.hpp"
-#include "options/options.hpp"
 #include "particles/neighbourhood.hpp"
 #include "particles/particles.hpp"
 
@@ -32,17 +31,11 @@ struct Terms {
   bool boundaries = false;
 };
 
-// The model's options.
-struct ModelSettings {
-  std::string eos = "linear";
-};
-const options::Table<ModelSettings>& model_options();
-
-// Everything a model is built from: the options and the scene's reference values.
+// Everything a model is built from: the EOS's parameters (the scene's reference values and the
+// model's options), the smoothing length and the forces the scene needs.
 struct ModelSpec {
-  ModelSettings settings;
   EosParams eos;
-  double h = 0;  // smoothing length
+  double h = 0;
   Terms terms;
 };
 
@@ -159,7 +152,7 @@ void check_supported(const Terms& t);
 template <class Real, int Dim, class F>
 decltype(auto) with_model(const ModelSpec& spec, F&& f) {
   check_supported(spec.terms);
-  return with_eos<Real>(spec.settings.eos, spec.eos, [&](auto eos) -> decltype(auto) {
+  return with_eos<Real>(spec.eos.settings.eos, spec.eos, [&](auto eos) -> decltype(auto) {
     return f(PressureModel<Real, Dim, decltype(eos)>(eos, Real(spec.h)));
   });
 }

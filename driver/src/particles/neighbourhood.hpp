@@ -13,20 +13,10 @@
 
 #include "impsph/cell_list.hpp"
 #include "impsph/operators.hpp"
-#include "options/options.hpp"
+#include "particles/settings.hpp"
 #include "particles/particles.hpp"
 
 namespace impsph {
-
-enum class Rebuild { automatic, always };
-
-struct NeighbourSettings {
-  double skin = 0.25;  // in units of h
-  int cells_per_radius = 1;
-  Rebuild rebuild = Rebuild::automatic;
-};
-
-const options::Table<NeighbourSettings>& neighbour_options();
 
 template <class Real, int Dim>
 class Neighbourhood {

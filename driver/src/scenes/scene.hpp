@@ -10,18 +10,10 @@
 
 #include "impsph/cell_list.hpp"
 #include "model/model.hpp"
-#include "options/options.hpp"
+#include "scenes/params.hpp"
 
 namespace impsph {
 
-struct SceneParams {
-  std::string name = "normal-impact";
-  int dim = 2;
-  int nx = 20;        // particles across the box
-  double hdx = 2.0;   // h / dx
-  double mach = 0.1;  // U / c0
-};
-const options::Table<SceneParams>& scene_options();
 
 struct ParticleInit {
   std::array<double, 3> x{}, u{};
@@ -45,7 +37,6 @@ struct SceneEntry {
   Scene (*make)(const SceneParams&);
 };
 const std::vector<SceneEntry>& scenes();
-std::vector<std::string> scene_names();
 // Throws std::invalid_argument for an unknown name.
 Scene make_scene(const SceneParams& p);
 

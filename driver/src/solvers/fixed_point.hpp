@@ -15,7 +15,7 @@
 #include <string>
 #include <vector>
 
-#include "options/options.hpp"
+#include "solvers/settings.hpp"
 #include "particles/particles.hpp"
 
 namespace impsph {
@@ -56,25 +56,11 @@ class FixedPointSolver {
   virtual SolverCounts counts() const { return {}; }
 };
 
-enum class Relaxation { fixed, automatic };
-
-struct SolverSettings {
-  std::string solver = "relax";
-  Relaxation relax = Relaxation::fixed;
-  double alpha = 0.0;   // relaxation factor (auto: its starting value f0)
-  double mindec = 0.2;  // auto: f grows after an iteration whose residual fell by less than this factor
-  double inc = 0.25;    // auto: f <- inc + (1 - inc) f
-  int anderson_depth = 10;
-  double anderson_damping = 0.5;
-};
-const options::Table<SolverSettings>& solver_options();
-
 struct SolverEntry {
   const char* name;
   const char* description;
 };
 const std::vector<SolverEntry>& solvers();
-std::vector<std::string> solver_names();
 
 // A solver for K components of store.size() values; it registers its history in store.
 template <class Real>

@@ -1,10 +1,29 @@
+#pragma once
+// The fixed-point solvers' options. A solver with a parameter of its own adds its member and its
+// row here.
 #include <cmath>
+#include <string>
+#include <vector>
 
-#include "solvers/fixed_point.hpp"
+#include "options/options.hpp"
 
 namespace impsph {
 
-const options::Table<SolverSettings>& solver_options() {
+enum class Relaxation { fixed, automatic };
+
+struct SolverSettings {
+  std::string solver = "relax";
+  Relaxation relax = Relaxation::fixed;
+  double alpha = 0.0;   // relaxation factor (auto: its starting value f0)
+  double mindec = 0.2;  // auto: f grows after an iteration whose residual fell by less than this factor
+  double inc = 0.25;    // auto: f <- inc + (1 - inc) f
+  int anderson_depth = 10;
+  double anderson_damping = 0.5;
+};
+
+std::vector<std::string> solver_names();
+
+inline const options::Table<SolverSettings>& solver_options() {
   using S = SolverSettings;
   static const options::Table<S> rows = [] {
     options::Table<S> t;

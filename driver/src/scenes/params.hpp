@@ -1,12 +1,26 @@
+#pragma once
+// The scenes' options. A scene with a parameter of its own adds its member and its row here.
 #include <cmath>
+#include <string>
+#include <vector>
 
 #include <fmt/format.h>
 
-#include "scenes/scene.hpp"
+#include "options/options.hpp"
 
 namespace impsph {
 
-const options::Table<SceneParams>& scene_options() {
+struct SceneParams {
+  std::string name = "normal-impact";
+  int dim = 2;
+  int nx = 20;        // particles across the box
+  double hdx = 2.0;   // h / dx
+  double mach = 0.1;  // U / c0
+};
+
+std::vector<std::string> scene_names();
+
+inline const options::Table<SceneParams>& scene_options() {
   using S = SceneParams;
   static const options::Table<S> rows = [] {
     options::Table<S> t;

@@ -1,10 +1,23 @@
+#pragma once
+// The output's options.
 #include <cmath>
+#include <string>
 
-#include "io/output.hpp"
+#include "options/options.hpp"
 
 namespace impsph {
 
-const options::Table<OutputSettings>& output_options() {
+// Where and what a run writes.
+struct OutputSettings {
+  std::string out;  // the run's directory
+  bool log_residuals = false;
+  long vtk_every = 0;
+  long checkpoint_every = 0;
+  bool quiet = false;
+  double progress_interval = 2.0;  // seconds between progress lines and file updates
+};
+
+inline const options::Table<OutputSettings>& output_options() {
   using S = OutputSettings;
   static const options::Table<S> rows = [] {
     options::Table<S> t;

@@ -4,15 +4,7 @@
 
 namespace impsph {
 
-const options::Table<ModelSettings>& model_options() {
-  using S = ModelSettings;
-  static const options::Table<S> rows = [] {
-    options::Table<S> t;
-    t.push_back(options::choice("eos", &S::eos, options::same_names(eos_names()), "equation of state"));
-    return t;
-  }();
-  return rows;
-}
+std::vector<std::string> eos_names() { return eos_names(Equations{}); }
 
 void check_supported(const Terms& t) {
   if (!t.pressure || t.viscosity || t.gravity || t.boundaries)

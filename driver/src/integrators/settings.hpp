@@ -1,10 +1,30 @@
+#pragma once
+// The integrators' options: the scheme and the IMP's convergence criteria.
 #include <cmath>
+#include <limits>
+#include <string>
+#include <vector>
 
-#include "integrators/integrator.hpp"
+#include "options/options.hpp"
 
 namespace impsph {
 
-const options::Table<IntegratorSettings>& integrator_options() {
+enum class MidPositions { mid, start };
+
+struct IntegratorSettings {
+  std::string scheme = "imp-geometric";
+  MidPositions positions = MidPositions::mid;
+  double tol = 1e-8;     // on the 95th percentile of the per-particle residual
+  double tol_max = -1;   // on the largest per-particle residual (-1: 100 tol)
+  double tol_power = std::numeric_limits<double>::infinity();  // on the power residual (inf: off)
+  int max_iters = 50;
+
+  double effective_tol_max() const { return tol_max < 0 ? 100.0 * tol : tol_max; }
+};
+
+std::vector<std::string> scheme_names();
+
+inline const options::Table<IntegratorSettings>& integrator_options() {
   using S = IntegratorSettings;
   static const options::Table<S> rows = [] {
     options::Table<S> t;

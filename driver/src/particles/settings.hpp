@@ -1,8 +1,18 @@
-#include "particles/neighbourhood.hpp"
+#pragma once
+// The neighbour search's options.
+#include "options/options.hpp"
 
 namespace impsph {
 
-const options::Table<NeighbourSettings>& neighbour_options() {
+enum class Rebuild { automatic, always };
+
+struct NeighbourSettings {
+  double skin = 0.25;  // in units of h
+  int cells_per_radius = 1;
+  Rebuild rebuild = Rebuild::automatic;
+};
+
+inline const options::Table<NeighbourSettings>& neighbour_options() {
   using S = NeighbourSettings;
   static const options::Table<S> rows = [] {
     options::Table<S> t;
