@@ -69,7 +69,8 @@ TEST(Cli, WritesTheDocumentedFiles) {
 // written before the divergence are kept.
 TEST(Cli, DivergenceIsReported) {
   const fs::path out = scratch("diverge");
-  const Result r = impsph("run normal-impact --nx 20 --cfl 10 --scheme symplectic --quiet --out " + out.string());
+  const Result r = impsph("run normal-impact --nx 20 --cfl 10 --scheme symplectic --dt-control fixed --quiet --out " +
+                          out.string());
   EXPECT_EQ(r.code, 3) << r.output;
   EXPECT_NE(r.output.find("diverged at step"), std::string::npos) << r.output;
   const auto j = nlohmann::json::parse(slurp(out / "summary.json"));
@@ -108,7 +109,12 @@ INSTANTIATE_TEST_SUITE_P(
                       BadInput{"normal-impact --precision half", "--precision"},
                       BadInput{"normal-impact --nx abc", "--nx"}, BadInput{"normal-impact --frobnicate", "frobnicate"},
                       BadInput{"dam-break", "dam-break"}, BadInput{"normal-impact --threads -1", "--threads"},
-                      BadInput{"normal-impact \"\"", "empty"}, BadInput{"normal-impact --mindec \"\"", "empty"}),
+                      BadInput{"normal-impact \"\"", "empty"}, BadInput{"normal-impact --mindec \"\"", "empty"},
+                      BadInput{"normal-impact --dt-min 0", "--dt-min"}, BadInput{"normal-impact --dt-min -2", "--dt-min"},
+                      BadInput{"normal-impact --cfl 2 --dt-min 3", "--dt-min"},
+                      BadInput{"normal-impact --dt-grow-after 0", "--dt-grow-after"},
+                      BadInput{"normal-impact --dt-control sometimes", "--dt-control"},
+                      BadInput{"normal-impact --nx 20.5", "integer"}),
     [](const ::testing::TestParamInfo<BadInput>& info) {
       std::string name = info.param.args;
       for (char& ch : name)

@@ -45,6 +45,7 @@ TEST(ImpArithmetic, StateEnergyDepartsFromIntegrated) {
 // 2e-3 bounds it with margin while the old rule's drift is ~100x larger.
 TEST(ImpGeometric, BoundedDriftAtCfl10) {
   RunConfig c;
+  c.run.dt_control = DtControl::fixed;
   c.scene.nx = 40;
   c.run.cfl = 10;
   c.integrator.max_iters = 1600;

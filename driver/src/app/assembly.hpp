@@ -29,19 +29,32 @@ struct Assembly {
     is.neighbours = c.neighbours;
     is.energy_scale = e0 > 0 ? e0 : 1.0;
     integrator = make_integrator<Real, Dim>(is, particles);
-    loop = std::make_unique<RunLoop<Real, Dim>>(particles, *model, *integrator);
     dt = c.run.cfl * scene.h / scene.c0;
     t_end = c.run.t_end * scene.length / scene.c0;
+    loop = std::make_unique<RunLoop<Real, Dim>>(particles, *model, *integrator,
+                                                StepController(c.run, dt, scene.h / scene.c0));
   }
 
-  // Steps to t_end (the last one shortened to land on it), or max_steps if fewer.
+  // Fixed steps: the number to t_end (the last one shortened to land on it), or max_steps if
+  // fewer. Adaptive: an estimate from the present step size.
   long total_steps() const {
+    if (adaptive()) {
+      const double left = std::max(0.0, t_end - loop->clock.t) / loop->control.dt();
+      const long estimate = loop->clock.step + long(std::ceil(left - 1e-9));
+      return config.run.max_steps > 0 ? std::min(config.run.max_steps, estimate) : estimate;
+    }
     const long to_end = std::max(1L, long(std::ceil(t_end / dt - 1e-9)));
     return config.run.max_steps > 0 ? std::min(config.run.max_steps, to_end) : to_end;
   }
-  // The next step's dt: the scene's, or what is left to t_end.
+  bool adaptive() const { return config.run.dt_control == DtControl::adaptive; }
+  bool finished() const {
+    if (!adaptive()) return loop->clock.step >= total_steps();
+    return t_end - loop->clock.t <= 1e-9 * dt || (config.run.max_steps > 0 && loop->clock.step >= config.run.max_steps);
+  }
+  // The largest dt the next step may take: the requested one, or what is left to t_end.
   double next_dt() const {
     const double remaining = t_end - loop->clock.t;
+    if (adaptive()) return remaining;
     return remaining > 0 && remaining < dt ? remaining : dt;
   }
   // t in the scene's time unit (t c0 for a unit length).

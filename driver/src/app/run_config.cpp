@@ -11,20 +11,6 @@ namespace impsph {
 
 namespace {
 
-options::Table<RunControl> run_control_options() {
-  using S = RunControl;
-  options::Table<S> t;
-  t.push_back(options::number("cfl", &S::cfl, "CFL number: dt = cfl h / c0")
-                  .require<double>([](double v) { return std::isfinite(v) && v > 0; }, "be a finite number > 0"));
-  t.push_back(options::number("t-end", &S::t_end, "end time in units of the scene's length / c0")
-                  .require<double>([](double v) { return std::isfinite(v) && v > 0; }, "be a finite number > 0")
-                  .restartable());
-  t.push_back(options::number("steps", &S::max_steps, "stop after this many steps (-1: run to --t-end)")
-                  .require<long long>([](long long v) { return v == -1 || v >= 1; }, "be >= 1")
-                  .restartable());
-  return t;
-}
-
 options::Table<MachineSettings> machine_options() {
   using S = MachineSettings;
   options::Table<S> t;

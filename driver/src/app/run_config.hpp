@@ -10,16 +10,11 @@
 #include "model/model.hpp"
 #include "options/options.hpp"
 #include "particles/neighbourhood.hpp"
+#include "run/settings.hpp"
 #include "scenes/scene.hpp"
 #include "solvers/fixed_point.hpp"
 
 namespace impsph {
-
-struct RunControl {
-  double cfl = 1.0;     // dt = cfl h / c0
-  double t_end = 3.0;   // in the scene's time unit (length / c0)
-  long max_steps = -1;  // stop after this many steps (-1: run to t_end)
-};
 
 struct MachineSettings {
   std::string precision = "double";

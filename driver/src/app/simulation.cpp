@@ -37,10 +37,9 @@ class Simulation final : public RunObserver<Real, Dim>, public Persistent {
       : cfg_(cfg),
         run_(cfg),
         out_(cfg.output.out),
-        total_steps_(run_.total_steps()),
         energy_(run_.scene.c0, run_.scene.length),
         residuals_(cfg.output.log_residuals),
-        vtk_(out_, cfg.output.vtk_every, total_steps_),
+        vtk_(out_, cfg.output.vtk_every),
         state_(*run_.loop) {
     RunLoop<Real, Dim>& loop = *run_.loop;
     for (RunObserver<Real, Dim>* o : std::initializer_list<RunObserver<Real, Dim>*>{&energy_, &solver_, &residuals_, &vtk_, this})
@@ -63,7 +62,7 @@ class Simulation final : public RunObserver<Real, Dim>, public Persistent {
     auto old_term = std::signal(SIGTERM, on_signal);
     last_save_ = std::chrono::steady_clock::now();
     step0_ = loop.clock.step;
-    while (loop.clock.step < total_steps_) {
+    while (!run_.finished()) {
       try {
         loop.step(run_.next_dt());
       } catch (const Diverged& e) {
@@ -153,6 +152,9 @@ class Simulation final : public RunObserver<Real, Dim>, public Persistent {
                         {"unconverged_steps", st.unconverged},
                         {"residual_worst", st.worst_residual},
                         {"sorts", st.sorts},
+                        {"rejected_steps", loop.control.rejected()},
+                        {"dt_min_used", loop.control.cfl_min_used()},
+                        {"cfl_mean", loop.control.cfl_mean()},
                         {"max_momentum", l.momentum_scale > 0 ? l.max_momentum / l.momentum_scale : l.max_momentum},
                         {"simd_arch", simd_arch()},
                         {"threads", omp_get_max_threads()}};
@@ -164,14 +166,16 @@ class Simulation final : public RunObserver<Real, Dim>, public Persistent {
     if (cfg_.output.quiet) return;
     const RunLoop<Real, Dim>& loop = *run_.loop;
     const double rate = double(loop.clock.step - step0_) / seconds_since(wall0_);
+    const long total = run_.total_steps();
     std::fprintf(stderr, "impsph: step %ld/%ld  t c0 %.3f  residual %.2e  drift %+.3e  %.3g steps/s  %.0f s left\n",
-                 loop.clock.step, total_steps_, run_.time_in_units(loop.clock.t), loop.stats.worst_residual,
+                 loop.clock.step, total, run_.time_in_units(loop.clock.t), loop.stats.worst_residual,
                  (loop.ledger.now.total() - loop.ledger.E0) / loop.ledger.energy_scale(), rate,
-                 double(total_steps_ - loop.clock.step) / rate);
+                 double(total - loop.clock.step) / rate);
   }
 
   void finish() {
     const RunLoop<Real, Dim>& loop = *run_.loop;
+    if (code_ == exit_code::ok) vtk_.finish(loop);
     // A run can stay finite and still be garbage: say so when the state energy moved by more
     // than 10 % (an explicit scheme beyond its stability limit, or an unconverged IMP).
     const double drift = (loop.ledger.now.total() - loop.ledger.E0) / loop.ledger.energy_scale();
@@ -193,7 +197,6 @@ class Simulation final : public RunObserver<Real, Dim>, public Persistent {
   RunConfig cfg_;
   Assembly<Real, Dim> run_;
   fs::path out_;
-  long total_steps_;
   EnergyTable<Real, Dim> energy_;
   SolverTable<Real, Dim> solver_;
   ResidualLog<Real, Dim> residuals_;

@@ -32,6 +32,9 @@ class ExplicitIntegrator : public Integrator<typename M::real_type, M::dim> {
     div_ = P.add("stage.div_u", Keep::scratch);
   }
 
+  long sweeps() const override { return nb_.sweeps(); }
+  long sorts() const override { return nb_.sorts(); }
+
  protected:
   // Rates a_, d_ at (x, u, rho) with V = m/rho and p = p(rho).
   Powers rates(Particles<Real, Dim>& P, const Vec& x, const Vec& u, FieldId rho_id) {

@@ -58,6 +58,9 @@ class ImpIntegrator final : public Integrator<typename M::real_type, M::dim> {
     solver_ = make_solver<Real>(spec.solver, P, Dim + 1);
   }
 
+  long sweeps() const override { return nb_.sweeps(); }
+  long sorts() const override { return nb_.sorts(); }
+
   StepReport step(Particles<Real, Dim>& P, double dt) override {
     StepReport rep;
     nb_.start_step();

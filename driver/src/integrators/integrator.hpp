@@ -29,14 +29,19 @@ struct StepReport {
   Powers powers;              // the step's powers (at the converged mid point, or the stage mean)
   long sorts = 0;             // neighbour-list sorts in this step
   SolverCounts solver;        // the solver's restarts and backtracks in this step
+  int rejected = 0;           // attempts rejected before this one (adaptive step control)
 };
 
 template <class Real, int Dim>
 class Integrator {
  public:
   virtual ~Integrator() = default;
-  // Advances the particles by dt. Throws Diverged when the state stops being physical.
+  // Advances the particles by dt. Throws Diverged when the state stops being physical; the
+  // particles are then in no defined state (the run loop restores them).
   virtual StepReport step(Particles<Real, Dim>& P, double dt) = 0;
+  // Sweeps and sorts since construction (a step that throws has still cost them).
+  virtual long sweeps() const = 0;
+  virtual long sorts() const = 0;
   // Called after every fixed-point iteration with (iteration, residual) when set.
   std::function<void(int, double)> on_iteration;
 };

@@ -33,7 +33,7 @@ class Persistent {
 
 inline constexpr const char* energy_header = "step,t,t_c0,dt,Ek,Ec,E,Ek_int,Ec_int,E_int,Pk,Pc,iters,residual";
 inline constexpr const char* solver_header =
-    "step,iters,sweeps,residual,residual_max,residual_power,converged,relax_factor,sorts,restarts,backtracks";
+    "step,iters,sweeps,residual,residual_max,residual_power,converged,relax_factor,sorts,restarts,backtracks,dt,rejected";
 inline constexpr const char* residual_header = "step,iter,residual";
 
 // A table of the run, kept in memory, saved whole, checkpointed under its file name.
@@ -78,10 +78,10 @@ template <class Real, int Dim>
 class SolverTable final : public Table, public RunObserver<Real, Dim> {
  public:
   SolverTable() : Table("solver.csv", solver_header) {}
-  void on_step(const RunLoop<Real, Dim>& loop, const StepReport& r, double) override {
-    add_row(fmt::format("{},{},{},{:.9e},{:.9e},{:.9e},{},{:.17g},{},{},{}", loop.clock.step, r.iters, r.sweeps,
-                        r.residual, r.residual_max, r.residual_power, r.converged ? 1 : 0, r.relax_factor, r.sorts,
-                        r.solver.restarts, r.solver.backtracks));
+  void on_step(const RunLoop<Real, Dim>& loop, const StepReport& r, double dt) override {
+    add_row(fmt::format("{},{},{},{:.9e},{:.9e},{:.9e},{},{:.17g},{},{},{},{:.17g},{}", loop.clock.step, r.iters,
+                        r.sweeps, r.residual, r.residual_max, r.residual_power, r.converged ? 1 : 0, r.relax_factor,
+                        r.sorts, r.solver.restarts, r.solver.backtracks, dt, r.rejected));
   }
 };
 
@@ -98,35 +98,41 @@ class ResidualLog final : public Table, public RunObserver<Real, Dim> {
   bool enabled_;
 };
 
-// VTK snapshots every `every` steps and at the last step, listed in particles.pvd.
+// VTK snapshots every `every` steps and at the end of the run, listed in particles.pvd.
 template <class Real, int Dim>
 class VtkSeries final : public Persistent, public RunObserver<Real, Dim> {
  public:
-  VtkSeries(fs::path dir, long every, long last_step) : dir_(std::move(dir)), every_(every), last_(last_step) {}
+  VtkSeries(fs::path dir, long every) : dir_(std::move(dir)), every_(every) {}
   bool enabled() const { return every_ > 0; }
   bool empty() const { return pvd_.empty(); }
 
   void on_step(const RunLoop<Real, Dim>& loop, const StepReport&, double) override {
-    if (every_ > 0 && (loop.clock.step % every_ == 0 || loop.clock.step == last_)) write(loop);
+    if (every_ > 0 && loop.clock.step % every_ == 0) write(loop);
+  }
+  // The last state of a run that reached its end.
+  void finish(const RunLoop<Real, Dim>& loop) {
+    if (every_ > 0 && last_step_ != loop.clock.step) write(loop);
   }
 
   void write(const RunLoop<Real, Dim>& loop) {
     const std::string name = fmt::format("particles_{:06d}.vtp", loop.clock.step);
     write_file_atomic(dir_ / "vtk" / name, vtp_document(snapshot(loop)));
     pvd_.push_back({loop.clock.t, "vtk/" + name});
+    last_step_ = loop.clock.step;
     write_file_atomic(dir_ / "particles.pvd", pvd_document(pvd_));
   }
 
   void save(CheckpointWriter& w) const override {
     nlohmann::json p = nlohmann::json::array();
     for (const auto& e : pvd_) p.push_back({e.time, e.file});
-    w.add_text("particles.pvd", p.dump());
+    w.add_text("particles.pvd", nlohmann::json{{"entries", p}, {"last_step", last_step_}}.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace));
   }
   void restore(const CheckpointReader& r) override {
     try {
       pvd_.clear();
-      for (const auto& e : nlohmann::json::parse(r.blob("particles.pvd")))
-        pvd_.push_back({e.at(0).get<double>(), e.at(1).get<std::string>()});
+      const auto j = nlohmann::json::parse(r.blob("particles.pvd"));
+      for (const auto& e : j.at("entries")) pvd_.push_back({e.at(0).get<double>(), e.at(1).get<std::string>()});
+      last_step_ = j.at("last_step").get<long>();
     } catch (const nlohmann::json::exception& e) {
       r.fail(std::string("the VTK series: ") + e.what());
     }
@@ -162,7 +168,8 @@ class VtkSeries final : public Persistent, public RunObserver<Real, Dim> {
   }
 
   fs::path dir_;
-  long every_, last_;
+  long every_;
+  long last_step_ = -1;
   std::vector<PvdEntry> pvd_;
 };
 
@@ -182,6 +189,10 @@ class RunState final : public Persistent {
                                      loop_.stats.iters_total, long(loop_.stats.iters_max)};
     w.add_array("counts", counts.data(), counts.size());
     w.add_array("worst_residual", &loop_.stats.worst_residual, 1);
+    const auto cr = loop_.control.state_reals();
+    const auto cc = loop_.control.state_counts();
+    w.add_array("control.reals", cr.data(), cr.size());
+    w.add_array("control.counts", cc.data(), cc.size());
     const std::uint64_t n = P.size();
     w.add_array("n", &n, 1);
     w.add_array("id", P.ids().data(), P.size());
@@ -211,6 +222,9 @@ class RunState final : public Persistent {
     loop_.stats.iters_total = counts[4];
     loop_.stats.iters_max = int(counts[5]);
     loop_.stats.worst_residual = r.array<double>("worst_residual", 1)[0];
+    const auto cr = r.array<double>("control.reals", 3);
+    const auto cc = r.array<long>("control.counts", 3);
+    loop_.control.set_state({cr[0], cr[1], cr[2]}, {cc[0], cc[1], cc[2]});
     const auto id = r.array<std::uint32_t>("id", P.size());
     std::vector<bool> seen(P.size(), false);
     for (std::size_t i = 0; i < P.size(); ++i) {

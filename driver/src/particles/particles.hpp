@@ -116,6 +116,24 @@ class Particles final : public FieldStore<Real> {
     id_.swap(ids);
   }
 
+  // The carried fields and the ids (the order included): what a step that is rolled back must
+  // find again. Scratch fields are rebuilt by every step and are not kept.
+  struct Snapshot {
+    std::vector<AlignedVector<Real>> carried;
+    std::vector<std::uint32_t> ids;
+  };
+  void save(Snapshot& s) const {
+    s.carried.resize(fields_.size());
+    for (std::size_t k = 0; k < fields_.size(); ++k)
+      if (fields_[k].keep == Keep::carried) s.carried[k] = fields_[k].values;
+    s.ids = id_;
+  }
+  void restore(const Snapshot& s) {
+    for (std::size_t k = 0; k < fields_.size(); ++k)
+      if (fields_[k].keep == Keep::carried) fields_[k].values = s.carried[k];
+    id_ = s.ids;
+  }
+
   const std::vector<Field>& fields() const { return fields_; }
   std::vector<Field>& fields() { return fields_; }
 

@@ -19,6 +19,7 @@
 #include "integrators/integrator.hpp"
 #include "model/model.hpp"
 #include "particles/particles.hpp"
+#include "run/settings.hpp"
 
 namespace impsph {
 
@@ -45,6 +46,69 @@ struct RunStats {
   double worst_residual = 0;
 };
 
+// The step size of the next attempt. Adaptive: halved after a rejected attempt, doubled after
+// grow_after accepted steps, between dt_min and the requested dt.
+class StepController {
+ public:
+  StepController() = default;
+  // dt: the requested step (--cfl); dt_unit: the step of CFL 1.
+  StepController(const RunControl& c, double dt, double dt_unit)
+      : adaptive_(c.dt_control == DtControl::adaptive),
+        dt_max_(dt),
+        dt_min_(c.effective_dt_min() * dt_unit),
+        unit_(dt_unit),
+        grow_after_(c.dt_grow_after),
+        dt_(dt_max_) {}
+
+  bool adaptive() const { return adaptive_; }
+  // The next attempt's dt, at most cap (what is left to the end).
+  double next(double cap) const { return adaptive_ && dt_ < cap ? dt_ : cap; }
+
+  // False when the step cannot be halved any more.
+  bool reject() {
+    if (!adaptive_ || 0.5 * dt_ < dt_min_ * (1 - 1e-12)) return false;
+    dt_ *= 0.5;
+    since_change_ = 0;
+    ++rejected_;
+    return true;
+  }
+  void accept(double dt) {
+    ++accepted_;
+    sum_dt_ += dt;
+    min_dt_ = accepted_ == 1 ? dt : std::min(min_dt_, dt);
+    if (adaptive_ && ++since_change_ >= grow_after_ && dt_ < dt_max_) {
+      dt_ = std::min(2 * dt_, dt_max_);
+      since_change_ = 0;
+    }
+  }
+
+  double dt() const { return dt_; }
+  double dt_min() const { return dt_min_; }
+  long rejected() const { return rejected_; }
+  // In CFL units, over the accepted steps.
+  double cfl_mean() const { return accepted_ ? sum_dt_ / double(accepted_) / unit_ : 0.0; }
+  double cfl_min_used() const { return accepted_ ? min_dt_ / unit_ : 0.0; }
+
+  // What a restart must continue with.
+  std::array<double, 3> state_reals() const { return {dt_, sum_dt_, min_dt_}; }
+  std::array<long, 3> state_counts() const { return {since_change_, rejected_, accepted_}; }
+  void set_state(const std::array<double, 3>& r, const std::array<long, 3>& c) {
+    dt_ = r[0];
+    sum_dt_ = r[1];
+    min_dt_ = r[2];
+    since_change_ = c[0];
+    rejected_ = c[1];
+    accepted_ = c[2];
+  }
+
+ private:
+  bool adaptive_ = false;
+  double dt_max_ = 0, dt_min_ = 0, unit_ = 1;
+  long grow_after_ = 4;
+  double dt_ = 0, sum_dt_ = 0, min_dt_ = 0;
+  long since_change_ = 0, rejected_ = 0, accepted_ = 0;
+};
+
 template <class Real, int Dim>
 class RunLoop;
 
@@ -62,8 +126,9 @@ template <class Real, int Dim>
 class RunLoop {
  public:
   // The ledger starts from the particles' present state, which is t = 0.
-  RunLoop(Particles<Real, Dim>& P, const Model<Real, Dim>& model, Integrator<Real, Dim>& integrator)
-      : P_(P), model_(model), integrator_(integrator) {
+  RunLoop(Particles<Real, Dim>& P, const Model<Real, Dim>& model, Integrator<Real, Dim>& integrator,
+          const StepController& controller)
+      : control(controller), P_(P), model_(model), integrator_(integrator) {
     const Energies e0 = model.energies(P);
     ledger.E0 = e0.total();
     ledger.ek_int = e0.kinetic;
@@ -86,25 +151,41 @@ class RunLoop {
 
   void observe(RunObserver<Real, Dim>* o) { observers_.push_back(o); }
 
-  // Advances by dt. Throws Diverged, naming what, when the state stops being physical.
-  StepReport step(double dt) {
-    const StepReport rep = attempt(dt);
-    clock.t += dt;
-    ++clock.step;
-    ledger.ek_int += dt * rep.powers.kinetic;
-    ledger.ec_int += dt * rep.powers.compression;
-    ledger.now = model_.energies(P_);
-    stats.sweeps += rep.sweeps;
-    stats.sorts += rep.sorts;
-    stats.iters_total += rep.iters;
-    stats.iters_max = std::max(stats.iters_max, rep.iters);
-    stats.unconverged += rep.converged ? 0 : 1;
-    stats.worst_residual = std::max(stats.worst_residual, rep.residual);
-    ledger.max_state_vs_int =
-        std::max(ledger.max_state_vs_int, std::fabs(ledger.now.total() - ledger.integrated()) / ledger.energy_scale());
-    ledger.max_momentum = std::max(ledger.max_momentum, momentum());
-    for (auto* o : observers_) o->on_step(*this, rep, dt);
-    return rep;
+  // One accepted step of at most cap (the requested dt, or what is left to the end). An attempt
+  // that throws is rolled back: the particles are restored to the last completed step. With
+  // adaptive control a failed attempt (an unconverged fixed point, a state that is not physical)
+  // is retried with half the step; otherwise, or below dt_min, Diverged propagates.
+  StepReport step(double cap) {
+    int rejected = 0;
+    const long sweeps0 = integrator_.sweeps(), sorts0 = integrator_.sorts();
+    for (;;) {
+      const double dt = control.next(cap);
+      P_.save(snapshot_);
+      StepReport rep;
+      try {
+        rep = attempt(dt);
+        if (control.adaptive() && !rep.converged)
+          throw Diverged(fmt::format("the fixed point did not converge (residual {:.3g} after {} iterations)",
+                                     rep.residual, rep.iters));
+      } catch (const Diverged& e) {
+        P_.restore(snapshot_);
+        if (!control.reject()) {
+          if (!control.adaptive()) throw;
+          throw Diverged(fmt::format("{}, even at the smallest step (dt = {:.4g}, --dt-min)", e.what(), dt));
+        }
+        ++rejected;
+        continue;
+      } catch (...) {
+        P_.restore(snapshot_);
+        throw;
+      }
+      rep.rejected = rejected;
+      rep.sweeps = integrator_.sweeps() - sweeps0;
+      rep.sorts = integrator_.sorts() - sorts0;
+      control.accept(dt);
+      book(rep, dt);
+      return rep;
+    }
   }
 
   // |sum m u|
@@ -128,8 +209,27 @@ class RunLoop {
   Clock clock;
   Ledger ledger;
   RunStats stats;
+  StepController control;
 
  private:
+  void book(const StepReport& rep, double dt) {
+    clock.t += dt;
+    ++clock.step;
+    ledger.ek_int += dt * rep.powers.kinetic;
+    ledger.ec_int += dt * rep.powers.compression;
+    ledger.now = model_.energies(P_);
+    stats.sweeps += rep.sweeps;
+    stats.sorts += rep.sorts;
+    stats.iters_total += rep.iters;
+    stats.iters_max = std::max(stats.iters_max, rep.iters);
+    stats.unconverged += rep.converged ? 0 : 1;
+    stats.worst_residual = std::max(stats.worst_residual, rep.residual);
+    ledger.max_state_vs_int =
+        std::max(ledger.max_state_vs_int, std::fabs(ledger.now.total() - ledger.integrated()) / ledger.energy_scale());
+    ledger.max_momentum = std::max(ledger.max_momentum, momentum());
+    for (auto* o : observers_) o->on_step(*this, rep, dt);
+  }
+
   StepReport attempt(double dt) {
     StepReport rep;
     try {
@@ -152,6 +252,7 @@ class RunLoop {
   const Model<Real, Dim>& model_;
   Integrator<Real, Dim>& integrator_;
   std::vector<RunObserver<Real, Dim>*> observers_;
+  typename Particles<Real, Dim>::Snapshot snapshot_;
 };
 
 }  // namespace impsph

@@ -1,0 +1,123 @@
+// Adaptive step control: a step whose fixed point fails is rejected without a trace and retried
+// with half the step; the step grows back; below --dt-min the run stops as diverged.
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "run_impsph.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using impsph::test::Result;
+using impsph::test::scratch;
+using impsph::test::slurp;
+
+// A CSV as rows of fields (header first).
+std::vector<std::vector<std::string>> rows(const fs::path& p) {
+  std::vector<std::vector<std::string>> out;
+  std::ifstream f(p);
+  for (std::string line; std::getline(f, line);) {
+    std::vector<std::string> r;
+    std::stringstream ss(line);
+    for (std::string c; std::getline(ss, c, ',');) r.push_back(c);
+    out.push_back(r);
+  }
+  return out;
+}
+
+std::size_t column(const std::vector<std::string>& header, const std::string& name) {
+  for (std::size_t k = 0; k < header.size(); ++k)
+    if (header[k] == name) return k;
+  ADD_FAILURE() << "no column " << name;
+  return 0;
+}
+
+// Relaxation with alpha = 0 converges only below CFL ~0.8 (the map's spectral radius ~1.2 CFL
+// must stay below 1), so at a requested CFL of 4 the first attempts fail, and the step that is
+// taken is the one of CFL 1 (4 / 2 / 2). Its state must equal a plain CFL 1 step bit for bit:
+// the rejected attempts leave nothing behind (dt 4 h/c0 / 4 is h/c0 exactly, powers of two).
+TEST(StepControl, RejectedAttemptsLeaveNoTrace) {
+  const fs::path a = scratch("adaptive"), b = scratch("fixed");
+  const std::string common = "run normal-impact --nx 20 --steps 1 --max-iters 50 --quiet ";
+  Result r = impsph::test::run_impsph(common + "--cfl 4 --dt-grow-after 100 --out " + a.string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  r = impsph::test::run_impsph(common + "--cfl 1 --dt-control fixed --out " + b.string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  const auto ea = rows(a / "energy.csv"), eb = rows(b / "energy.csv");
+  ASSERT_EQ(ea.size(), 3u);
+  EXPECT_EQ(ea[2], eb[2]);  // step 1: t, dt, every energy, the powers, iterations, residual
+  const auto sa = rows(a / "solver.csv");
+  EXPECT_EQ(sa[1][column(sa[0], "rejected")], "2");
+  EXPECT_EQ(sa[1][column(sa[0], "converged")], "1");
+  const auto j = nlohmann::json::parse(slurp(a / "summary.json"));
+  EXPECT_EQ(j["rejected_steps"], 2);
+  EXPECT_DOUBLE_EQ(j["dt_min_used"].get<double>(), 1.0);
+  fs::remove_all(a);
+  fs::remove_all(b);
+}
+
+// After --dt-grow-after accepted steps the step doubles, up to the requested CFL and never
+// above; every accepted step converged, and the state energy of the new IMP holds to the
+// tolerance (1e-8 per step on the residual; 1e-6 over 12 steps leaves a wide margin). At CFL
+// 0.75 relaxation needs 18-19 iterations a step: with 18 the first step (from a zero guess)
+// fails, the warm-started later ones do not, so the step is cut once and grows back.
+TEST(StepControl, StepGrowsBackAndNeverExceedsTheRequestedCfl) {
+  const fs::path d = scratch("grow");
+  const Result r = impsph::test::run_impsph(
+      "run normal-impact --nx 20 --cfl 0.75 --steps 12 --dt-grow-after 2 --max-iters 18 --quiet --out " + d.string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  const auto s = rows(d / "solver.csv");
+  const std::size_t dt_col = column(s[0], "dt"), conv = column(s[0], "converged");
+  const double dt_max = 0.75 * (2.0 / 20) / 10.0;  // cfl h / c0: h = 2 dx, c0 = 10
+  double smallest = dt_max, largest = 0;
+  int rises = 0;
+  for (std::size_t k = 1; k < s.size(); ++k) {
+    EXPECT_EQ(s[k][conv], "1") << "step " << k;
+    const double dt = std::stod(s[k][dt_col]);
+    EXPECT_LE(dt, dt_max * (1 + 1e-12));
+    smallest = std::min(smallest, dt);
+    largest = std::max(largest, dt);
+    if (k > 1 && dt > std::stod(s[k - 1][dt_col]) * 1.5) ++rises;
+  }
+  EXPECT_LT(smallest, dt_max);  // it had to cut
+  EXPECT_GT(rises, 0);          // and it grew back
+  const auto j = nlohmann::json::parse(slurp(d / "summary.json"));
+  EXPECT_EQ(j["unconverged_steps"], 0);
+  EXPECT_LT(std::fabs(j["drift_state"].get<double>()), 1e-6);
+  EXPECT_LT(j["cfl_mean"].get<double>(), 0.75);
+  fs::remove_all(d);
+}
+
+// A step that fails even at --dt-min: exit 3, the message says so, the rows before are kept.
+TEST(StepControl, BelowTheSmallestStepTheRunStops) {
+  const fs::path d = scratch("dtmin");
+  const Result r = impsph::test::run_impsph(
+      "run normal-impact --nx 20 --cfl 4 --dt-min 2 --max-iters 50 --quiet --out " + d.string());
+  EXPECT_EQ(r.code, 3) << r.output;
+  EXPECT_NE(r.output.find("--dt-min"), std::string::npos) << r.output;
+  const auto j = nlohmann::json::parse(slurp(d / "summary.json"));
+  EXPECT_EQ(j["status"], "diverged");
+  fs::remove_all(d);
+}
+
+// Explicit schemes reject a step that ends in a state that is not physical (a density that is
+// not positive): RK4 at CFL 5, far beyond its limit, is cut until its steps stay physical. (It
+// does not make RK4 accurate there: the energy still grows; only the IMP keeps it.)
+TEST(StepControl, ExplicitSchemesRetryUnphysicalSteps) {
+  const fs::path d = scratch("explicit");
+  const Result r = impsph::test::run_impsph("run normal-impact --nx 20 --cfl 5 --scheme rk4 --quiet --out " + d.string());
+  EXPECT_EQ(r.code, 0) << r.output;
+  const auto j = nlohmann::json::parse(slurp(d / "summary.json"));
+  EXPECT_GT(j["rejected_steps"].get<long>(), 0);
+  EXPECT_LT(j["cfl_mean"].get<double>(), 5.0);
+  fs::remove_all(d);
+}
+
+}  // namespace
