@@ -20,7 +20,8 @@ if(TARGET impsph_driver)
                                                  IMPSPH_GOLDEN_DIR="${CMAKE_CURRENT_SOURCE_DIR}/golden"
                                                  IMPSPH_GOLDEN_BUILD=$<NOT:$<BOOL:${IMPSPH_NATIVE}>>)
   add_dependencies(driver_tests impsph)
-  gtest_discover_tests(driver_tests DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "${IMPSPH_TEST_ENV}")
+  # Discovered when ctest runs: the golden cases are read from tests/golden/cases.txt.
+  gtest_discover_tests(driver_tests DISCOVERY_TIMEOUT 60 DISCOVERY_MODE PRE_TEST PROPERTIES ENVIRONMENT "${IMPSPH_TEST_ENV}")
 endif()
 
 add_subdirectory(tools)
