@@ -56,5 +56,6 @@ write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/impsphConfigVersion
   COMPATIBILITY SameMinorVersion)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/impsphConfig.cmake
               cmake/impsphXsimd.cmake
+              cmake/impsphSimd.cmake
               ${CMAKE_CURRENT_BINARY_DIR}/impsphConfigVersion.cmake
         DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/impsph COMPONENT kernels)

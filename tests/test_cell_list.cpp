@@ -245,7 +245,20 @@ TYPED_TEST(CellListTest, RejectsBadInput) {
     P.x[1][2] = std::numeric_limits<Real>::infinity();
     CellList<Real, Dim> cl(ok);
     auto v = P.view();
-    EXPECT_THROW(cl.sort(v), std::domain_error);
+    // A non-finite position is bad input: std::invalid_argument (NonFinitePosition), naming the
+    // particle and the axis; sort() and build() alike.
+    try {
+      cl.sort(v);
+      ADD_FAILURE() << "inf position accepted";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find("particle 2"), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("axis 1"), std::string::npos) << e.what();
+    }
+    P.x[1][2] = std::numeric_limits<Real>::quiet_NaN();
+    std::array<const Real*, Dim> xc;
+    for (int d = 0; d < Dim; ++d) xc[d] = P.x[d].data();
+    EXPECT_THROW(cl.build(xc, P.n_owned(), P.n_total()), NonFinitePosition);
+    EXPECT_THROW(cl.build(xc, P.n_owned(), P.n_total()), std::invalid_argument);
   }
   {
     auto P = make_particles<Real, Dim>(4, 0.1, 0.0, 1u);
@@ -317,6 +330,74 @@ TYPED_TEST(CellListTest, BuildReturnsThePermutationSortApplies) {
   cl.wrap_into_box(xw, R.n_total());
   EXPECT_NEAR(double(R.x[0][3]), 0.01, 1e-6);
   EXPECT_NO_THROW(cl.build(xr, R.n_owned(), R.n_total()));
+}
+
+// The pair list holds every pair within radius for positions that moved up to skin/2 since the
+// sort (the validity contract), for every SIMD width, and is rebuilt by the next sort.
+TYPED_TEST(CellListTest, PairListHoldsEveryPairWithinTheSkin) {
+  using Real = typename TypeParam::Real;
+  constexpr int Dim = TypeParam::dim;
+  const int n = Dim == 2 ? 16 : 7;
+  auto P = make_particles<Real, Dim>(n, 0.1, 0.4, 11u, 2 * std::size_t(n));
+  CellListOptions<Real, Dim> o;
+  o.radius = Real(0.25);
+  o.skin = Real(0.06);
+  o.boundary[0] = Boundary::periodic;
+  o.lo[0] = 0;
+  o.hi[0] = Real(n * 0.1);
+  CellList<Real, Dim> cl(o);
+  auto v = P.view();
+  cl.sort(v);
+  // Move every particle by up to skin/2 (in a random direction).
+  std::mt19937 gen(5);
+  std::uniform_real_distribution<double> uni(-1.0, 1.0);
+  for (std::size_t i = 0; i < P.n_total(); ++i) {
+    std::array<double, Dim> dir;
+    double norm = 0;
+    for (int d = 0; d < Dim; ++d) norm += (dir[d] = uni(gen)) * dir[d];
+    const double len = 0.5 * double(o.skin) * 0.999 * std::fabs(uni(gen)) / std::sqrt(norm);
+    for (int d = 0; d < Dim; ++d) P.x[d][i] = Real(double(P.x[d][i]) + len * dir[d]);
+  }
+  std::array<const Real*, Dim> x;
+  for (int d = 0; d < Dim; ++d) x[d] = P.x[d].data();
+  ASSERT_TRUE(cl.still_valid(x));
+  EXPECT_EQ(cl.first_displaced(x, Real(0.5) * o.skin), P.n_total());
+  const auto brute = neighbours_brute(v, (long double)o.radius, o);
+  for (std::size_t W : {std::size_t(1), std::size_t(4), std::size_t(16)}) {
+    const auto& list = cl.pair_list(W);
+    EXPECT_EQ(&list, &cl.pair_list(W));  // cached
+    for (std::size_t i = 0; i < P.n_owned(); ++i) {
+      std::map<std::size_t, int> seen;
+      for (std::size_t k = list.start[i]; k < list.start[i + 1]; ++k) {
+        const PairItem& it = list.items[k];
+        ASSERT_LE(std::size_t(it.j0) + (W == 1 ? it.hi : W), P.n_total());  // reads stay inside
+        ASSERT_LE(it.lo, it.hi);
+        for (std::size_t j = std::size_t(it.j0) + it.lo; j < std::size_t(it.j0) + it.hi; ++j) {
+          long double r2 = 0;
+          for (int d = 0; d < Dim; ++d) {
+            const long double dx = (long double)P.x[d][i] - list.shifts[it.shift][d] - P.x[d][j];
+            r2 += dx * dx;
+          }
+          if (r2 < (long double)o.radius * o.radius) ++seen[j];
+        }
+      }
+      std::set<std::size_t> got;
+      for (const auto& [j, count] : seen) {
+        EXPECT_EQ(count, 1) << "pair (" << i << ", " << j << ") listed " << count << " times";
+        got.insert(j);
+      }
+      EXPECT_EQ(got, brute[i]) << "particle " << i << ", width " << W;
+    }
+  }
+  P.x[0][3] = Real(double(P.x[0][3]) + 0.07);  // now >= 0.04 from its sorted position: beyond skin/2
+  const std::size_t far = cl.first_displaced(x, Real(0.5) * o.skin);
+  EXPECT_EQ(far, 3u);
+  const auto* before = &cl.pair_list(4);
+  cl.sort(v);
+  EXPECT_EQ(cl.first_displaced(x, Real(0.5) * o.skin), P.n_total());
+  EXPECT_GT(cl.pair_list(4).items.size(), 0u);
+  (void)before;
+  EXPECT_THROW(cl.pair_list(P.n_total() + 1), std::invalid_argument);
 }
 
 }  // namespace

@@ -67,4 +67,35 @@ TEST(Wendland, RejectsBadSmoothingLength) {
   EXPECT_THROW((impsph::WendlandC2<double, 3>(INFINITY)), std::invalid_argument);
 }
 
+// Constants that overflow or underflow in Real (alpha ~ h^-Dim, grad_coef ~ h^-(Dim+2),
+// support^2 ~ h^2) are refused with a message naming h, at both ends, float and double.
+template <class Real, int Dim>
+void expect_out_of_range(Real h) {
+  try {
+    impsph::WendlandC2<Real, Dim> W(h);
+    ADD_FAILURE() << "h = " << h << " accepted, grad_coef " << W.grad_coef;
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("h = "), std::string::npos) << e.what();
+  }
+}
+
+TEST(Wendland, RejectsSmoothingLengthsWhoseConstantsAreNotNormal) {
+  expect_out_of_range<float, 2>(2e-10f);  // grad_coef -inf: grad_div returned all NaN
+  expect_out_of_range<float, 3>(1e-8f);
+  expect_out_of_range<float, 2>(1e19f);   // alpha subnormal, support^2 overflows
+  expect_out_of_range<float, 3>(1e13f);   // alpha ~ 1e-40: subnormal
+  expect_out_of_range<double, 2>(1e-91);
+  expect_out_of_range<double, 3>(1e-70);
+  expect_out_of_range<double, 2>(1e80);   // grad_coef ~ 1e-321: subnormal
+  expect_out_of_range<double, 3>(1e100);
+  // Well inside the range: accepted, and the constants are what the formula says.
+  EXPECT_NO_THROW((impsph::WendlandC2<float, 2>(1e-5f)));
+  EXPECT_NO_THROW((impsph::WendlandC2<float, 3>(1e4f)));
+  EXPECT_NO_THROW((impsph::WendlandC2<double, 3>(1e-50)));
+  EXPECT_NO_THROW((impsph::WendlandC2<double, 2>(1e50)));
+  const impsph::WendlandC2<float, 2> W(1e-5f);
+  EXPECT_TRUE(std::isnormal(W.grad_coef));
+  EXPECT_NEAR(W.grad_coef / (-5.0 * 7.0 / (4.0 * pi * 1e-20)), 1.0, 1e-6);
+}
+
 }  // namespace

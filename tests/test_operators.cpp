@@ -93,11 +93,11 @@ TYPED_TEST(OperatorTest, ConservesLinearMomentum) {
 }
 
 // Agreement with the independent O(N^2) long-double reference, per particle and component, to
-// gamma_{n_nb + Dim + 8} times the sum of |terms| (8: the kernel factor's own roundings).
+// gamma_{n_nb + Dim + 8} times the sum of |terms| (8: the kernel factor's own roundings), on a
+// cell list the caller sorted (the particles may have moved since, within skin/2).
 template <class Real, int Dim, class Path>
-void check_against_brute_force(Path path, ParticleArrays<Real, Dim>& P, double h, const char* what) {
-  const WendlandC2<Real, Dim> W{Real(h)};
-  const auto cl = sorted_cells(P, W.support);
+void check_against_brute_force_on(Path path, const CellList<Real, Dim>& cl, const WendlandC2<Real, Dim>& W,
+                                  ParticleArrays<Real, Dim>& P, double h, const char* what) {
   const auto out = fused(path, cl, W, P);
   const auto ref = brute_force(P.view(), h);
   const long double g = gamma_bound<Real>(ref.max_neighbours, Dim + 8);
@@ -106,6 +106,12 @@ void check_against_brute_force(Path path, ParticleArrays<Real, Dim>& P, double h
       ASSERT_LE(std::fabs(out.grad[d][i] - ref.grad[i][d]), g * ref.grad_abs[i]) << what << " i=" << i;
     ASSERT_LE(std::fabs(out.div[i] - ref.div[i]), g * ref.div_abs[i]) << what << " i=" << i;
   }
+}
+
+template <class Real, int Dim, class Path>
+void check_against_brute_force(Path path, ParticleArrays<Real, Dim>& P, double h, const char* what) {
+  const WendlandC2<Real, Dim> W{Real(h)};
+  check_against_brute_force_on(path, sorted_cells(P, W.support), W, P, h, what);
 }
 
 TYPED_TEST(OperatorTest, MatchesBruteForce) {
@@ -375,6 +381,37 @@ TYPED_TEST(OperatorTest, RejectsInconsistentInput) {
       EXPECT_NE(std::string(e.what()).find("particle 3"), std::string::npos) << e.what();
     }
   }
+}
+
+// The checked mode detects positions that moved more than skin/2 since the sort and names the
+// particle; within skin/2 the results stay right (the pair list of the sort still holds every
+// pair); InputCheck::structure skips the check.
+TYPED_TEST(OperatorTest, MovedPositionsWithinAndBeyondTheSkin) {
+  using Real = typename TypeParam::Real;
+  constexpr int Dim = TypeParam::dim;
+  const int n = Dim == 2 ? 20 : 8;
+  auto P = make_particles<Real, Dim>(n, 1.0 / n, 0.4, 12u);
+  const double h = 2.0 / n;
+  const WendlandC2<Real, Dim> W{Real(h)};
+  const Real skin = Real(0.25 * h);
+  const auto cl = sorted_cells(P, W.support, 1, skin);
+  RateArrays<Real, Dim> out(P.n_owned());
+  grad_div(SimdPath{}, cl, W, P.view(), out.view());  // builds the pair list at the sorted positions
+  std::mt19937 gen(3);
+  std::uniform_real_distribution<double> uni(-1.0, 1.0);
+  for (std::size_t i = 0; i < P.n_total(); ++i)
+    for (int d = 0; d < Dim; ++d) P.x[d][i] = Real(double(P.x[d][i]) + 0.49 * double(skin) / std::sqrt(double(Dim)) * uni(gen));
+  check_against_brute_force_on(SimdPath{}, cl, W, P, h, "moved within skin/2");
+  check_against_brute_force_on(ScalarPath{}, cl, W, P, h, "moved within skin/2, scalar");
+  P.x[Dim - 1][7] = Real(double(P.x[Dim - 1][7]) + 0.8 * double(skin));
+  try {
+    grad_div(SimdPath{}, cl, W, P.view(), out.view());
+    ADD_FAILURE() << "a particle beyond skin/2 was accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("particle 7 moved"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(gradient(ScalarPath{}, cl, W, P.view(), out.view()), std::invalid_argument);
+  EXPECT_NO_THROW(grad_div(SimdPath{}, cl, W, P.view(), out.view(), InputCheck::structure));
 }
 
 // A kernel whose factor is a polynomial in r^2 with dyadic coefficients, on dyadic data, keeps

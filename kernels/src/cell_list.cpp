@@ -150,25 +150,28 @@ const std::vector<std::size_t>& CellList<Real, Dim>::build(const std::array<cons
   for (int d = 0; d < Dim; ++d)
     if (n_total && !x[d])
       throw std::invalid_argument("CellList::build: position component " + std::to_string(d) + " is null");
-  n_owned_ = n_owned;
-  n_total_ = n_total;
+  lists_ = std::make_shared<ListCache>();  // the pair lists of the previous sort are gone
+  n_owned_ = 0;
+  n_total_ = 0;
   for (int d = 0; d < Dim; ++d) {
     const Real lo = opt_.lo[d], hi = opt_.hi[d];
-    for (std::size_t i = 0; i < n_total_; ++i) {
+    for (std::size_t i = 0; i < n_total; ++i) {
       const Real xi = x[d][i];
       if (!std::isfinite(xi))
-        throw std::domain_error("CellList::sort: particle " + std::to_string(i) +
-                                " has a non-finite position (axis " + std::to_string(d) + ")");
+        throw NonFinitePosition("CellList::build: particle " + std::to_string(i) + " has a non-finite position (" +
+                                str(xi) + " on axis " + std::to_string(d) + ")");
       if (opt_.boundary[d] == Boundary::periodic && (xi < lo || xi >= hi))
         throw std::invalid_argument("CellList::build: particle " + std::to_string(i) + " at " + str(xi) +
                                     " is outside the periodic box [" + str(lo) + ", " + str(hi) + ") on axis " +
                                     std::to_string(d) + " (wrap_into_box puts it back)");
       if (opt_.boundary[d] == Boundary::bounded && (xi < lo || xi > hi))
-        throw std::domain_error("CellList::sort: particle " + std::to_string(i) + " at " + str(xi) +
+        throw std::domain_error("CellList::build: particle " + std::to_string(i) + " at " + str(xi) +
                                 " is outside the bounded domain [" + str(lo) + ", " + str(hi) +
                                 "] on axis " + std::to_string(d));
     }
   }
+  n_owned_ = n_owned;
+  n_total_ = n_total;
   set_up_grid(x);
 
   std::vector<std::uint32_t> cell(n_total_);
@@ -227,6 +230,122 @@ Real CellList<Real, Dim>::max_displacement(const std::array<const Real*, Dim>& x
     if (!(r2 <= max2)) max2 = std::isnan(r2) ? std::numeric_limits<Real>::infinity() : r2;
   }
   return std::sqrt(max2);
+}
+
+template <class Real, int Dim>
+std::size_t CellList<Real, Dim>::first_displaced(const std::array<const Real*, Dim>& x, Real limit) const {
+  const long long n = (long long)n_total_;
+  long long first = n;
+  const Real limit2 = limit * limit;
+#pragma omp parallel for schedule(static) reduction(min : first)
+  for (long long i = 0; i < n; ++i) {
+    Real r2 = 0;
+    for (int d = 0; d < Dim; ++d) {
+      const Real dx = x[d][i] - x_ref_[d][i];
+      r2 += dx * dx;
+    }
+    if (!(r2 <= limit2) && i < first) first = i;  // NaN counts as displaced
+  }
+  return std::size_t(first);
+}
+
+template <class Real, int Dim>
+const PairList<Real, Dim>& CellList<Real, Dim>::pair_list(std::size_t width) const {
+  if (width < 1 || width > 256 || (width > 1 && width > n_total_))
+    throw std::invalid_argument("CellList::pair_list: width " + std::to_string(width) + " for " +
+                                std::to_string(n_total_) + " particles");
+  const std::shared_ptr<ListCache> cache = lists_;
+  std::lock_guard<std::mutex> lock(cache->mutex);
+  for (const auto& l : cache->lists)
+    if (l->width == width) return *l;
+  auto list = std::make_unique<PairList<Real, Dim>>();
+  fill_pair_list(*list, width);
+  cache->lists.push_back(std::move(list));
+  return *cache->lists.back();
+}
+
+template <class Real, int Dim>
+void CellList<Real, Dim>::fill_pair_list(PairList<Real, Dim>& list, std::size_t width) const {
+  list.width = width;
+  for (int s = 0; s < PairList<Real, Dim>::num_shifts; ++s) {
+    int rest = s;
+    for (int d = 0; d < Dim; ++d) {
+      list.shifts[s][d] = Real(rest % 3 - 1) * period_[d];
+      rest /= 3;
+    }
+  }
+  const auto shift_id = [this](const Range& r) {
+    int id = 0, scale = 1;
+    for (int d = 0; d < Dim; ++d) {
+      const int wrap = period_[d] > Real(0) ? int(std::lround(double(r.shift[d]) / double(period_[d]))) : 0;
+      id += (wrap + 1) * scale;
+      scale *= 3;
+    }
+    return std::uint8_t(id);
+  };
+  // Trimming radius: radius + skin, widened by a few ulps so that rounding in this test and in
+  // the sweep's never drops a pair the cell ranges hold.
+  const double reach = (double(opt_.radius) + double(opt_.skin)) * (1.0 + 64.0 * std::numeric_limits<Real>::epsilon());
+  const double reach2 = reach * reach;
+  const std::size_t W = width, n_total = n_total_;
+  std::vector<std::vector<PairItem>> per_cell(num_cells_);
+  list.start.assign(n_owned_ + 1, 0);
+  const long long ncells = (long long)num_cells_;
+#pragma omp parallel
+  {
+    std::vector<Range> ranges;
+    ranges.reserve(max_ranges());
+    std::vector<Clipper> clippers;
+    clippers.reserve(max_ranges());
+#pragma omp for schedule(dynamic, 16)
+    for (long long c = 0; c < ncells; ++c) {
+      const std::size_t ib = owned_start_[std::size_t(c)], ie = owned_start_[std::size_t(c) + 1];
+      if (ib == ie) continue;
+      candidate_ranges(std::size_t(c), ranges);
+      clippers.clear();
+      for (const auto& r : ranges) clippers.emplace_back(*this, r);
+      auto& out = per_cell[std::size_t(c)];
+      for (std::size_t i = ib; i < ie; ++i) {
+        const std::size_t before = out.size();
+        for (std::size_t k = 0; k < ranges.size(); ++k) {
+          const Range& r = ranges[k];
+          auto [jb, je] = clippers[k](i);
+          std::array<double, Dim> xi;
+          for (int d = 0; d < Dim; ++d) xi[d] = double(x_ref_[d][i]) - double(r.shift[d]);
+          const auto far = [&](std::size_t j) {
+            double s = 0;
+            for (int d = 0; d < Dim; ++d) {
+              const double t = xi[d] - double(x_ref_[d][j]);
+              s += t * t;
+            }
+            return !(s < reach2);
+          };
+          while (jb < je && far(jb)) ++jb;
+          while (je > jb && far(je - 1)) --je;
+          const std::uint8_t sid = shift_id(r);
+          if (W == 1) {
+            for (std::size_t j = jb; j < je; j += 65535)
+              out.push_back(PairItem{std::uint32_t(j), std::uint16_t(std::min<std::size_t>(65535, je - j)), 0, sid});
+            continue;
+          }
+          for (std::size_t j = jb; j < je; j += W) {
+            // A window must lie inside [0, n_total): the last one of the array is moved back
+            // and its leading lanes (done by the window before, or outside the run) masked off.
+            const std::size_t j0 = j + W <= n_total ? j : n_total - W;
+            out.push_back(PairItem{std::uint32_t(j0), std::uint16_t(std::min(je, j + W) - j0), std::uint8_t(j - j0), sid});
+          }
+        }
+        list.start[i + 1] = out.size() - before;
+      }
+    }
+  }
+  for (std::size_t i = 0; i < n_owned_; ++i) list.start[i + 1] += list.start[i];
+  list.items.resize(list.start[n_owned_]);
+#pragma omp parallel for schedule(dynamic, 64)
+  for (long long c = 0; c < ncells; ++c) {
+    const auto& v = per_cell[std::size_t(c)];
+    if (!v.empty()) std::copy(v.begin(), v.end(), list.items.begin() + long(list.start[owned_start_[std::size_t(c)]]));
+  }
 }
 
 template <class Real, int Dim>

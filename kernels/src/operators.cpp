@@ -8,15 +8,10 @@
 
 #include "impsph/evaluators.hpp"
 #include "impsph/pair_loop.hpp"
+#include "impsph/sweep.hpp"
 #include "sweep_instances.hpp"
 
-#if IMPSPH_SIMD_X86
-IMPSPH_SWEEP_INSTANCES(extern, xsimd::avx512bw)
-IMPSPH_SWEEP_INSTANCES(extern, xsimd::fma3<xsimd::avx2>)
-IMPSPH_SWEEP_INSTANCES(extern, xsimd::sse2)
-#else
-IMPSPH_SWEEP_INSTANCES(extern, xsimd::default_arch)
-#endif
+IMPSPH_OPERATOR_SWEEPS(IMPSPH_SWEEP_DECLARE)
 
 namespace impsph {
 
@@ -75,24 +70,9 @@ std::atomic<Arch>& current_arch() {
   return arch;
 }
 
-template <class Real, int Dim, class Evaluator>
-void run_simd(const CellList<Real, Dim>& cells, const WendlandC2<Real, Dim>& kernel,
-              const PositionArrays<Real, Dim>& x, const Evaluator& ev) {
-  const SimdSweep sweep;
-  switch (current_arch().load()) {
-#if IMPSPH_SIMD_X86
-    case Arch::avx512: return sweep(xsimd::avx512bw{}, cells, kernel, x, ev);
-    case Arch::avx2: return sweep(xsimd::fma3<xsimd::avx2>{}, cells, kernel, x, ev);
-    default: return sweep(xsimd::sse2{}, cells, kernel, x, ev);
-#else
-    default: return sweep(xsimd::default_arch{}, cells, kernel, x, ev);
-#endif
-  }
-}
-
-template <class Real, int Dim>
+template <class Real, int Dim, class Kernel>
 PositionArrays<Real, Dim> checked_inputs(const char* op, const CellList<Real, Dim>& cells,
-                                            const WendlandC2<Real, Dim>& kernel,
+                                            const Kernel& kernel,
                                             const ParticleView<Real, Dim>& in, bool need_p, bool need_u,
                                             const RateView<Real, Dim>& out, bool need_grad, bool need_div,
                                             InputCheck check) {
@@ -136,19 +116,13 @@ PositionArrays<Real, Dim> checked_inputs(const char* op, const CellList<Real, Di
                                                                             : "position or velocity";
     fail("particle " + std::to_string(i) + " has a non-finite " + what);
   }
+  // Moved too far since the last sort: pairs beyond the candidates would be missed silently.
+  const Real limit = Real(0.5) * cells.options().skin;
+  const std::size_t moved = cells.first_displaced(x, limit);
+  if (moved < in.n_total)
+    fail("particle " + std::to_string(moved) + " moved more than skin/2 = " + std::to_string(limit) +
+         " since the cell list was sorted (sort again when CellList::still_valid() is false)");
   return x;
-}
-
-template <class Real, int Dim, class Evaluator>
-void run(ScalarPath, const CellList<Real, Dim>& cells, const WendlandC2<Real, Dim>& kernel,
-         const PositionArrays<Real, Dim>& x, const Evaluator& ev) {
-  sweep_scalar(cells, kernel, x, ev);
-}
-
-template <class Real, int Dim, class Evaluator>
-void run(SimdPath, const CellList<Real, Dim>& cells, const WendlandC2<Real, Dim>& kernel,
-         const PositionArrays<Real, Dim>& x, const Evaluator& ev) {
-  run_simd(cells, kernel, x, ev);
 }
 
 template <class Real, int Dim>
@@ -160,29 +134,38 @@ std::array<const Real*, Dim> const_ptrs(const std::array<Real*, Dim>& a) {
 
 }  // namespace
 
-template <class Real, int Dim, class Path>
-void gradient(Path path, const CellList<Real, Dim>& cells, const WendlandC2<Real, Dim>& kernel,
+template <class Real, int Dim, class Path, class Kernel>
+void gradient(Path path, const CellList<Real, Dim>& cells, const Kernel& kernel,
               const ParticleView<Real, Dim>& in, const RateView<Real, Dim>& out, InputCheck check) {
   const auto x = checked_inputs("gradient", cells, kernel, in, true, false, out, true, false, check);
   if (in.n_owned == 0) return;
-  run(path, cells, kernel, x, GradientEvaluator<Real, Dim>{in.vol, in.p, out.grad});
+  sweep(path, cells, kernel, x, GradientEvaluator<Real, Dim>{in.vol, in.p, out.grad});
 }
 
-template <class Real, int Dim, class Path>
-void divergence(Path path, const CellList<Real, Dim>& cells, const WendlandC2<Real, Dim>& kernel,
+template <class Real, int Dim, class Path, class Kernel>
+void divergence(Path path, const CellList<Real, Dim>& cells, const Kernel& kernel,
                 const ParticleView<Real, Dim>& in, const RateView<Real, Dim>& out, InputCheck check) {
   const auto x = checked_inputs("divergence", cells, kernel, in, false, true, out, false, true, check);
   if (in.n_owned == 0) return;
-  run(path, cells, kernel, x, DivergenceEvaluator<Real, Dim>{in.vol, const_ptrs<Real, Dim>(in.u), out.div});
+  sweep(path, cells, kernel, x, DivergenceEvaluator<Real, Dim>{in.vol, const_ptrs<Real, Dim>(in.u), out.div});
 }
 
-template <class Real, int Dim, class Path>
-void grad_div(Path path, const CellList<Real, Dim>& cells, const WendlandC2<Real, Dim>& kernel,
+template <class Real, int Dim, class Path, class Kernel>
+void grad_div(Path path, const CellList<Real, Dim>& cells, const Kernel& kernel,
               const ParticleView<Real, Dim>& in, const RateView<Real, Dim>& out, InputCheck check) {
   const auto x = checked_inputs("grad_div", cells, kernel, in, true, true, out, true, true, check);
   if (in.n_owned == 0) return;
-  run(path, cells, kernel, x,
+  sweep(path, cells, kernel, x,
       GradDivEvaluator<Real, Dim>{in.vol, in.p, const_ptrs<Real, Dim>(in.u), out.grad, out.div});
+}
+
+SimdArchId simd_arch_id() {
+  switch (current_arch().load()) {
+    case Arch::avx512: return SimdArchId::avx512;
+    case Arch::avx2: return SimdArchId::avx2;
+    case Arch::sse2: return SimdArchId::sse2;
+    default: return SimdArchId::generic;
+  }
 }
 
 std::string simd_arch() {

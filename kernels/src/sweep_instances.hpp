@@ -1,24 +1,39 @@
 #pragma once
 // The SIMD sweeps the library compiles: every operator evaluator with the Wendland kernel, float
-// and double, 2D and 3D. Each per-arch translation unit instantiates them with its own flags;
-// operators.cpp only declares them (extern), so no AVX code leaks into baseline code.
+// and double, 2D and 3D (IMPSPH_OPERATOR_SWEEPS(IMPSPH_SWEEP_DECLARE) in operators.cpp,
+// IMPSPH_OPERATOR_SWEEPS(IMPSPH_SWEEP_INSTANTIATE) in the per-arch sweep_instances.cpp).
 #include "impsph/evaluators.hpp"
-#include "impsph/pair_loop.hpp"
+#include "impsph/sweep.hpp"
 #include "impsph/wendland.hpp"
 
-#define IMPSPH_SWEEP_ONE(EXT, ARCH, REAL, DIM, EVAL)                                              \
-  EXT template void impsph::SimdSweep::operator()<ARCH, REAL, DIM, impsph::WendlandC2<REAL, DIM>, \
-                                                  impsph::EVAL<REAL, DIM>>(                        \
-      ARCH, const impsph::CellList<REAL, DIM>&, const impsph::WendlandC2<REAL, DIM>&,             \
-      const std::array<const REAL*, DIM>&, const impsph::EVAL<REAL, DIM>&) const;
+namespace impsph::instances {
+template <class Real, int Dim>
+using W = WendlandC2<Real, Dim>;
+using W_f2 = W<float, 2>;
+using W_f3 = W<float, 3>;
+using W_d2 = W<double, 2>;
+using W_d3 = W<double, 3>;
+using G_f2 = GradientEvaluator<float, 2>;
+using G_f3 = GradientEvaluator<float, 3>;
+using G_d2 = GradientEvaluator<double, 2>;
+using G_d3 = GradientEvaluator<double, 3>;
+using D_f2 = DivergenceEvaluator<float, 2>;
+using D_f3 = DivergenceEvaluator<float, 3>;
+using D_d2 = DivergenceEvaluator<double, 2>;
+using D_d3 = DivergenceEvaluator<double, 3>;
+using GD_f2 = GradDivEvaluator<float, 2>;
+using GD_f3 = GradDivEvaluator<float, 3>;
+using GD_d2 = GradDivEvaluator<double, 2>;
+using GD_d3 = GradDivEvaluator<double, 3>;
+}  // namespace impsph::instances
 
-#define IMPSPH_SWEEP_EVALS(EXT, ARCH, REAL, DIM)            \
-  IMPSPH_SWEEP_ONE(EXT, ARCH, REAL, DIM, GradientEvaluator)   \
-  IMPSPH_SWEEP_ONE(EXT, ARCH, REAL, DIM, DivergenceEvaluator) \
-  IMPSPH_SWEEP_ONE(EXT, ARCH, REAL, DIM, GradDivEvaluator)
+#define IMPSPH_OPERATOR_SWEEPS_ONE_(M, REAL, DIM, S)       \
+  M(REAL, DIM, impsph::instances::W_##S, impsph::instances::G_##S) \
+  M(REAL, DIM, impsph::instances::W_##S, impsph::instances::D_##S) \
+  M(REAL, DIM, impsph::instances::W_##S, impsph::instances::GD_##S)
 
-#define IMPSPH_SWEEP_INSTANCES(EXT, ARCH)    \
-  IMPSPH_SWEEP_EVALS(EXT, ARCH, float, 2)  \
-  IMPSPH_SWEEP_EVALS(EXT, ARCH, float, 3)  \
-  IMPSPH_SWEEP_EVALS(EXT, ARCH, double, 2) \
-  IMPSPH_SWEEP_EVALS(EXT, ARCH, double, 3)
+#define IMPSPH_OPERATOR_SWEEPS(M)                \
+  IMPSPH_OPERATOR_SWEEPS_ONE_(M, float, 2, f2)   \
+  IMPSPH_OPERATOR_SWEEPS_ONE_(M, float, 3, f3)   \
+  IMPSPH_OPERATOR_SWEEPS_ONE_(M, double, 2, d2)  \
+  IMPSPH_OPERATOR_SWEEPS_ONE_(M, double, 3, d3)

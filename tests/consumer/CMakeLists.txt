@@ -1,6 +1,8 @@
-# A host code that embeds impsph through its installed package (built by the test suite).
+# A host code that embeds impsph through its installed package (built by the test suite): the
+# library's operators, and its own kernel and evaluator through the dispatched SIMD sweep.
 cmake_minimum_required(VERSION 3.20)
 project(impsph_consumer LANGUAGES CXX)
 find_package(impsph 0.1 REQUIRED)
 add_executable(consumer main.cpp)
+impsph_add_simd_sources(consumer density_simd.cpp)
 target_link_libraries(consumer PRIVATE impsph::kernels)

@@ -9,12 +9,35 @@
 // every candidate range is sorted by x too and clip() can cut it to the slab that can hold
 // neighbours. permutation()[new] = old lets a host map back.
 //
-// The list stays valid while every particle has moved less than skin/2 from where it was at
+// The list stays valid while every particle has moved at most skin/2 from where it was at
 // sort(): then all pairs closer than radius are among the candidates. still_valid() checks that.
+//
+// Pair list. The sweeps do not walk the cells themselves: pair_list(width) gives, for every owned
+// particle i, its candidates as a flat list of items, built once per sort (on first use, for the
+// SIMD width asked for) and reused by every sweep until the next sort()/build(). An item is a
+// window of `width` consecutive particles [j0, j0 + width) of which lanes [lo, hi) count (width
+// 1: a run [j0 + lo, j0 + hi)), with the periodic image shift of its cell range. The candidates
+// are the cell ranges clipped to the x slab |x_j - x_i| < radius + skin and trimmed at both ends
+// to the first and last particle within Euclidean distance radius + skin, all at the positions of
+// the last sort. Validity contract: the list (like the cell list) holds every pair closer than
+// radius while every particle is within skin/2 of its position at the last sort, whatever the
+// positions are now; it is rebuilt by the next sort()/build(), and the operators' checked mode
+// (InputCheck::full) verifies the displacement before every sweep.
+//
+// Exceptions: the constructor throws std::invalid_argument for bad options. sort() and build()
+// throw std::invalid_argument for inconsistent sizes or null pointers, NonFinitePosition (a
+// std::invalid_argument) for a NaN or infinite position, naming the particle and the axis, and
+// std::invalid_argument for a position outside a periodic box (build() only; sort() wraps). They
+// throw std::domain_error for data the grid cannot hold: a particle outside a bounded domain, or
+// particles spread so far that the grid would have far more cells than particles. Those two are
+// properties of a state (a run that blew up shows them), not of the call, and the driver reports
+// them as a diverged run; they stay std::domain_error.
 #include <algorithm>
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <memory>
+#include <mutex>
 #include <stdexcept>
 #include <utility>
 #include <vector>
@@ -39,6 +62,29 @@ struct CellListOptions {
   int cells_per_radius = 1;
   std::array<Boundary, Dim> boundary{};  // open on every axis by default
   std::array<Real, Dim> lo{}, hi{};      // the box of periodic and bounded axes
+};
+
+// A NaN or infinite position passed to CellList::sort()/build().
+struct NonFinitePosition : std::invalid_argument {
+  using std::invalid_argument::invalid_argument;
+};
+
+// One item of a particle's candidate list (see "Pair list" above).
+struct PairItem {
+  std::uint32_t j0;    // first particle of the window (or run)
+  std::uint16_t hi;    // candidates are j0 + [lo, hi)
+  std::uint8_t lo;
+  std::uint8_t shift;  // index into PairList::shifts
+};
+
+template <class Real, int Dim>
+struct PairList {
+  static constexpr int num_shifts = Dim == 2 ? 9 : 27;
+  std::size_t width = 0;
+  std::vector<std::size_t> start;  // items of owned particle i: [start[i], start[i + 1])
+  std::vector<PairItem> items;
+  // Periodic image offsets: shift s has wrap (s / 3^d) % 3 - 1 periods on axis d.
+  std::array<std::array<Real, Dim>, num_shifts> shifts{};
 };
 
 // A contiguous run of candidate neighbours; shift is the periodic image offset:
@@ -84,6 +130,15 @@ class CellList {
   bool still_valid(const std::array<const Real*, Dim>& x) const;
   // Largest distance of a particle from its position at the last sort().
   Real max_displacement(const std::array<const Real*, Dim>& x) const;
+  // The first particle (lowest index) that is farther than limit from its position at the last
+  // sort (or whose position is not finite), or n_total() if none is.
+  std::size_t first_displaced(const std::array<const Real*, Dim>& x, Real limit) const;
+
+  // The candidate list for SIMD width `width` (1: scalar runs), built on first use after each
+  // sort()/build() and kept until the next one (see "Pair list" above). width must be 1 or
+  // <= n_total(). Safe to call from several threads at once; the reference stays valid until the
+  // next sort()/build().
+  const PairList<Real, Dim>& pair_list(std::size_t width) const;
 
   // Candidate ranges for the particles of one cell (cleared and refilled).
   void candidate_ranges(std::size_t cell, std::vector<Range>& out) const;
@@ -132,6 +187,12 @@ class CellList {
  private:
   void set_up_grid(const std::array<const Real*, Dim>& x);
   std::size_t cell_index(const std::array<Real, Dim>& pos) const;
+  void fill_pair_list(PairList<Real, Dim>& list, std::size_t width) const;
+
+  struct ListCache {
+    std::mutex mutex;
+    std::vector<std::unique_ptr<PairList<Real, Dim>>> lists;
+  };
 
   Options opt_;
   std::size_t n_owned_ = 0, n_total_ = 0, num_cells_ = 0;
@@ -141,6 +202,9 @@ class CellList {
   std::vector<std::uint32_t> cell_of_;
   std::vector<std::size_t> perm_;
   std::array<AlignedVector<Real>, Dim> x_ref_;  // positions at the last sort, in cell order
+  // Pair lists of the last sort; replaced (not cleared) by build(), so a copy of the cell list
+  // keeps the lists of its own sort.
+  mutable std::shared_ptr<ListCache> lists_ = std::make_shared<ListCache>();
 };
 
 extern template class CellList<float, 2>;

@@ -7,4 +7,5 @@
 #include "impsph/pair_loop.hpp"
 #include "impsph/particles.hpp"
 #include "impsph/reduce.hpp"
+#include "impsph/sweep.hpp"
 #include "impsph/wendland.hpp"

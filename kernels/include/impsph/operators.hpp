@@ -2,8 +2,16 @@
 // The skew-adjoint SPH operator pair on a sorted cell list, separately or fused in one sweep.
 //
 // Path tags select the implementation: ScalarPath is the plain reference loop; SimdPath runs the
-// xsimd loop compiled for several architectures and picked at run time (simd_arch()).
+// xsimd loop compiled for several architectures and picked at run time (simd_arch()). Both are
+// policies of one traversal (pair_loop.hpp). The kernel is a template parameter (any struct with
+// the kernel interface, wendland.hpp); the library instantiates the operators for WendlandC2, a
+// host code runs other kernels or its own pair physics with sweep.hpp.
 // Inputs are read for all n_total particles (owned and ghosts), outputs written for the n_owned.
+//
+// Exceptions: std::invalid_argument (message: the operator, the problem, the particle where one
+// is at fault) for a view that does not match the cell list, null fields, a kernel support above
+// the cell list's radius and, in the checked mode, non-finite input, a volume <= 0 and positions
+// that moved more than skin/2 since the cell list's last sort.
 #include <array>
 #include <string>
 #include <vector>
@@ -17,26 +25,27 @@ namespace impsph {
 struct ScalarPath {};
 struct SimdPath {};
 
-// What the operators verify before a sweep. full: sizes, pointers and that every input value is
-// finite (volumes positive), naming the first bad particle; structure: sizes and pointers only,
-// for callers that guarantee finite inputs themselves (one pass over the inputs saved).
+// What the operators verify before a sweep. full: sizes, pointers, that every input value is
+// finite (volumes positive) and that no particle moved more than skin/2 since the cell list's
+// last sort (else pairs would be missed), naming the first bad particle: two O(N) passes.
+// structure: sizes and pointers only, for callers that guarantee these themselves.
 enum class InputCheck { full, structure };
 
 // <grad p>: reads x, vol, p.
-template <class Real, int Dim, class Path>
-void gradient(Path, const CellList<Real, Dim>& cells, const WendlandC2<Real, Dim>& kernel,
+template <class Real, int Dim, class Path, class Kernel>
+void gradient(Path, const CellList<Real, Dim>& cells, const Kernel& kernel,
               const ParticleView<Real, Dim>& in, const RateView<Real, Dim>& out,
               InputCheck check = InputCheck::full);
 
 // <div u>: reads x, vol, u.
-template <class Real, int Dim, class Path>
-void divergence(Path, const CellList<Real, Dim>& cells, const WendlandC2<Real, Dim>& kernel,
+template <class Real, int Dim, class Path, class Kernel>
+void divergence(Path, const CellList<Real, Dim>& cells, const Kernel& kernel,
                 const ParticleView<Real, Dim>& in, const RateView<Real, Dim>& out,
                 InputCheck check = InputCheck::full);
 
 // Both from one neighbour sweep: reads x, vol, p, u.
-template <class Real, int Dim, class Path>
-void grad_div(Path, const CellList<Real, Dim>& cells, const WendlandC2<Real, Dim>& kernel,
+template <class Real, int Dim, class Path, class Kernel>
+void grad_div(Path, const CellList<Real, Dim>& cells, const Kernel& kernel,
               const ParticleView<Real, Dim>& in, const RateView<Real, Dim>& out,
               InputCheck check = InputCheck::full);
 

@@ -1,20 +1,28 @@
 #pragma once
-// The neighbour loop, written once and instantiated with a kernel and a pair evaluator.
+// The neighbour traversal, written once. A policy selects the value type of the pair arithmetic:
+// ScalarPolicy<Real> (plain Real, one candidate at a time: the reference path) or
+// SimdPolicy<Arch, Real> (an xsimd batch of Arch: W consecutive candidates at a time). The
+// kernel (wendland.hpp documents its interface) and the pair evaluator (evaluators.hpp) are
+// template parameters too, so any kernel and any pair physics run through the same loop.
 //
-// Parallel over cells (OpenMP); each owned particle i owns its sums (full neighbour loop, no
-// Newton's-third-law halving), so there are no atomics and the result does not depend on the
-// thread count or the schedule. The SIMD loop takes W consecutive j at a time; a range's tail
-// reloads the last W particles of the range with the already-done lanes masked off, so nothing
-// is read past the range's end and no padding is needed.
+// The loop walks the cell list's pair list (cell_list.hpp, "Pair list"): for every owned
+// particle i a flat list of items, each a window of W consecutive candidates (lanes outside the
+// item's [lo, hi) masked off; the policy's scalar tail: systems smaller than one batch run the
+// scalar policy) or, for the scalar policy, a run of candidates. Parallel over owned particles
+// (OpenMP); each i owns its sums (no Newton's-third-law halving, no atomics), accumulated in the
+// fixed order of its items, so the result does not depend on the thread count or the schedule.
+// Ghosts [n_owned, n_total) are candidates like any particle but get no output.
+//
+// Reading: a window reads W consecutive particles of every j field, all inside [0, n_total);
+// nothing is read past n_total and no padding is needed.
 #include <array>
 #include <cstddef>
-#include <limits>
 #include <type_traits>
-#include <vector>
 
 #include <xsimd/xsimd.hpp>
 
 #include "impsph/cell_list.hpp"
+#include "impsph/simd_math.hpp"
 
 namespace impsph {
 
@@ -23,10 +31,37 @@ namespace impsph {
 template <class Real, int Dim>
 using PositionArrays = typename std::enable_if<true, std::array<const Real*, std::size_t(Dim)>>::type;
 
+// Plain Real, one candidate at a time. Tag only makes instantiations distinct: the scalar tail of
+// a SIMD arch's sweep is compiled with that arch's flags and must not be merged (same symbol)
+// with the baseline scalar path.
+template <class Real, class Tag = void>
+struct ScalarPolicy {
+  using tag_type = Tag;
+  using value_type = Real;
+  static constexpr std::size_t width = 1;
+};
+
+// An xsimd batch of Arch: W = batch size consecutive candidates at a time.
+template <class Arch, class Real>
+struct SimdPolicy {
+  using arch_type = Arch;
+  using value_type = xsimd::batch<Real, Arch>;
+  static constexpr std::size_t width = value_type::size;
+};
+
+template <class Policy>
+struct ScalarTag {
+  using type = void;
+};
+template <class Real, class Tag>
+struct ScalarTag<ScalarPolicy<Real, Tag>> {
+  using type = Tag;
+};
+
 namespace detail {
 
 // One candidate j (scalar T) or W consecutive candidates (batch T). keep masks off lanes that
-// must not count (a range tail's already-done lanes); the support mask does the rest.
+// must not count (outside the item's [lo, hi)); the support mask does the rest.
 template <class Real, int Dim, class Kernel, class Evaluator, class T, class Load, class Keep>
 inline void interact(const Kernel& kernel, const std::array<const Real*, Dim>& x,
                      const std::array<T, Dim>& xi, const std::array<T, Evaluator::n_centre>& ci,
@@ -48,58 +83,82 @@ inline void interact(const Kernel& kernel, const std::array<const Real*, Dim>& x
   }
 }
 
-// Plain scalar loop over one range (reference path, and SIMD tails shorter than a batch).
-template <class Real, int Dim, class Kernel, class Evaluator>
-inline void scalar_range(const Kernel& kernel, const std::array<const Real*, Dim>& x,
-                         const std::array<Real, Dim>& xi, const std::array<Real, Evaluator::n_centre>& ci,
-                         const Evaluator& ev, std::size_t begin, std::size_t end,
-                         std::array<Real, Evaluator::n_acc>& acc) {
-  const auto load = [](const Real* f, std::size_t j) { return f[j]; };
-  const Real r2max = kernel.support2();
-  for (std::size_t j = begin; j < end; ++j)
-    interact<Real, Dim>(kernel, x, xi, ci, ev, load, j, acc, r2max, true);
-}
+template <class Real, class T, class Tag>
+struct Loader {
+  T operator()(const Real* f, std::size_t j) const {
+    if constexpr (std::is_floating_point<T>::value)
+      return f[j];
+    else
+      return T::load_unaligned(f + j);
+  }
+};
 
 }  // namespace detail
 
-// Scalar reference sweep: one j at a time, no SIMD.
-template <class Real, int Dim, class Kernel, class Evaluator>
-void sweep_scalar(const CellList<Real, Dim>& cells, const Kernel& kernel,
-                  const PositionArrays<Real, Dim>& x, const Evaluator& ev) {
-  const long long ncells = (long long)cells.num_cells();
-#pragma omp parallel
-  {
-    std::vector<CellRange<Real, Dim>> ranges;
-    ranges.reserve(cells.max_ranges());
-    std::vector<typename CellList<Real, Dim>::Clipper> clippers;
-    clippers.reserve(cells.max_ranges());
-#pragma omp for schedule(dynamic, 16)
-    for (long long c = 0; c < ncells; ++c) {
-      const auto [ib, ie] = cells.owned_particles(std::size_t(c));
-      if (ib == ie) continue;
-      cells.candidate_ranges(std::size_t(c), ranges);
-      clippers.clear();
-      for (const auto& r : ranges) clippers.emplace_back(cells, r);
-      const auto cf = ev.centre_fields();
-      for (std::size_t i = ib; i < ie; ++i) {
-        std::array<Real, Evaluator::n_centre> ci;
-        for (int k = 0; k < Evaluator::n_centre; ++k) ci[k] = cf[k][i];
-        std::array<Real, Evaluator::n_acc> acc{};
-        for (std::size_t k = 0; k < ranges.size(); ++k) {
-          const auto& r = ranges[k];
-          std::array<Real, Dim> xi;
-          for (int d = 0; d < Dim; ++d) xi[d] = x[d][i] - r.shift[d];
-          const auto [jb, je] = clippers[k](i);
-          detail::scalar_range<Real, Dim>(kernel, x, xi, ci, ev, jb, je, acc);
-        }
-        ev.finish(i, acc);
+// The traversal: evaluator ev for every owned particle against its candidates, with Policy's
+// value type. x are the positions of the sweep (sorted like the cell list; they may have moved
+// within skin/2 of the last sort's).
+template <class Policy, class Real, int Dim, class Kernel, class Evaluator>
+void traverse(const CellList<Real, Dim>& cells, const Kernel& kernel, const PositionArrays<Real, Dim>& x,
+              const Evaluator& ev) {
+  using T = typename Policy::value_type;
+  constexpr std::size_t W = Policy::width;
+  constexpr int NC = Evaluator::n_centre;
+  constexpr int NA = Evaluator::n_acc;
+  if (cells.n_owned() == 0) return;
+  if constexpr (W > 1) {
+    if (cells.n_total() < W)  // the scalar tail: fewer particles than one batch
+      return traverse<ScalarPolicy<Real, typename Policy::arch_type>>(cells, kernel, x, ev);
+  }
+  const PairList<Real, Dim>& list = cells.pair_list(W);
+  using Tag = std::conditional_t<(W > 1), Policy, typename ScalarTag<Policy>::type>;
+  const detail::Loader<Real, T, Tag> load;
+  const T r2max(kernel.support2());
+  T lanes(Real(0));
+  if constexpr (W > 1) {
+    alignas(64) Real lane_index[W];
+    for (std::size_t l = 0; l < W; ++l) lane_index[l] = Real(l);
+    lanes = T::load_unaligned(lane_index);
+  }
+  const auto cf = ev.centre_fields();
+  const std::size_t* start = list.start.data();
+  const PairItem* items = list.items.data();
+  const auto& shifts = list.shifts;
+  const long long n = (long long)cells.n_owned();
+#pragma omp parallel for schedule(dynamic, 256)
+  for (long long ii = 0; ii < n; ++ii) {
+    const std::size_t i = std::size_t(ii);
+    std::array<T, NC> ci;
+    for (int k = 0; k < NC; ++k) ci[k] = T(cf[k][i]);
+    std::array<T, NA> acc;
+    acc.fill(T(Real(0)));
+    for (std::size_t k = start[i]; k < start[i + 1]; ++k) {
+      const PairItem it = items[k];
+      std::array<T, Dim> xi;
+      for (int d = 0; d < Dim; ++d) xi[d] = T(x[d][i] - shifts[it.shift][d]);
+      if constexpr (W == 1) {
+        for (std::size_t j = std::size_t(it.j0) + it.lo, je = std::size_t(it.j0) + it.hi; j < je; ++j)
+          detail::interact<Real, Dim>(kernel, x, xi, ci, ev, load, j, acc, r2max, true);
+      } else {
+        const auto keep = (lanes >= T(Real(it.lo))) && (lanes < T(Real(it.hi)));
+        detail::interact<Real, Dim>(kernel, x, xi, ci, ev, load, it.j0, acc, r2max, keep);
       }
     }
+    std::array<Real, NA> out;
+    for (int k = 0; k < NA; ++k) out[k] = lane_sum(acc[k]);
+    ev.finish(i, out);
   }
 }
 
-// SIMD sweep for one architecture, as a functor templated on the arch (xsimd's dispatch pattern):
-// the library compiles it once per arch with that arch's flags and picks one at run time.
+// Scalar reference sweep (kept for source compatibility: traverse<ScalarPolicy<Real>>).
+template <class Real, int Dim, class Kernel, class Evaluator>
+void sweep_scalar(const CellList<Real, Dim>& cells, const Kernel& kernel, const PositionArrays<Real, Dim>& x,
+                  const Evaluator& ev) {
+  traverse<ScalarPolicy<Real>>(cells, kernel, x, ev);
+}
+
+// SIMD sweep for one architecture, as a functor templated on the arch (xsimd's dispatch
+// pattern): compiled once per arch with that arch's flags (sweep.hpp), picked at run time.
 struct SimdSweep {
   template <class Arch, class Real, int Dim, class Kernel, class Evaluator>
   void operator()(Arch, const CellList<Real, Dim>& cells, const Kernel& kernel,
@@ -109,71 +168,7 @@ struct SimdSweep {
 template <class Arch, class Real, int Dim, class Kernel, class Evaluator>
 void SimdSweep::operator()(Arch, const CellList<Real, Dim>& cells, const Kernel& kernel,
                            const PositionArrays<Real, Dim>& x, const Evaluator& ev) const {
-  using B = xsimd::batch<Real, Arch>;
-  constexpr std::size_t W = B::size;
-  constexpr int NC = Evaluator::n_centre;
-  constexpr int NA = Evaluator::n_acc;
-  alignas(64) Real lane_index[W];
-  for (std::size_t l = 0; l < W; ++l) lane_index[l] = Real(l);
-  const B lanes = B::load_unaligned(lane_index);
-  const B r2max(kernel.support2());
-  const auto all_lanes = lanes >= B(Real(0));
-  const auto load = [](const Real* f, std::size_t j) { return B::load_unaligned(f + j); };
-  const long long ncells = (long long)cells.num_cells();
-
-#pragma omp parallel
-  {
-    std::vector<CellRange<Real, Dim>> ranges;
-    ranges.reserve(cells.max_ranges());
-    std::vector<typename CellList<Real, Dim>::Clipper> clippers;
-    clippers.reserve(cells.max_ranges());
-#pragma omp for schedule(dynamic, 16)
-    for (long long c = 0; c < ncells; ++c) {
-      const auto [ib, ie] = cells.owned_particles(std::size_t(c));
-      if (ib == ie) continue;
-      cells.candidate_ranges(std::size_t(c), ranges);
-      clippers.clear();
-      for (const auto& r : ranges) clippers.emplace_back(cells, r);
-      const auto cf = ev.centre_fields();
-      for (std::size_t i = ib; i < ie; ++i) {
-        std::array<B, NC> ci;
-        std::array<Real, NC> ci_s;
-        for (int k = 0; k < NC; ++k) {
-          ci_s[k] = cf[k][i];
-          ci[k] = B(ci_s[k]);
-        }
-        std::array<B, NA> acc;
-        acc.fill(B(Real(0)));
-        std::array<Real, NA> tail{};
-        for (std::size_t k = 0; k < ranges.size(); ++k) {
-          const auto& r = ranges[k];
-          std::array<B, Dim> xi;
-          std::array<Real, Dim> xi_s;
-          for (int d = 0; d < Dim; ++d) {
-            xi_s[d] = x[d][i] - r.shift[d];
-            xi[d] = B(xi_s[d]);
-          }
-          const auto [jb, je] = clippers[k](i);
-          std::size_t j = jb;
-          for (; j + W <= je; j += W)
-            detail::interact<Real, Dim>(kernel, x, xi, ci, ev, load, j, acc, r2max, all_lanes);
-          if (j == je) continue;
-          if (je >= W) {
-            // Last W particles of the range; lanes before j were done above or lie before the
-            // range, and are masked off.
-            const std::size_t j0 = je - W;
-            const auto todo = lanes >= B(Real(j - j0));
-            detail::interact<Real, Dim>(kernel, x, xi, ci, ev, load, j0, acc, r2max, todo);
-          } else {
-            detail::scalar_range<Real, Dim>(kernel, x, xi_s, ci_s, ev, j, je, tail);
-          }
-        }
-        std::array<Real, NA> out;
-        for (int k = 0; k < NA; ++k) out[k] = lane_sum(acc[k]) + tail[k];
-        ev.finish(i, out);
-      }
-    }
-  }
+  traverse<SimdPolicy<Arch, Real>>(cells, kernel, x, ev);
 }
 
 }  // namespace impsph

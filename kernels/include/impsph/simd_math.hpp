@@ -2,6 +2,7 @@
 // The few math primitives the pair physics uses, for plain scalars and xsimd batches alike, so
 // one evaluator body serves the scalar reference path and every SIMD architecture.
 #include <cmath>
+#include <type_traits>
 
 #include <xsimd/xsimd.hpp>
 
@@ -21,6 +22,13 @@ inline double mul_add(double a, double b, double c) { return a * b + c; }
 template <class T, class A>
 xsimd::batch<T, A> mul_add(const xsimd::batch<T, A>& a, const xsimd::batch<T, A>& b,
                            const xsimd::batch<T, A>& c) {
+#if XSIMD_WITH_AVX512F
+  // xsimd 8.1 has no AVX-512 fma kernel: its generic fallback is a multiply and an add.
+  if constexpr (std::is_base_of<xsimd::avx512f, A>::value) {
+    if constexpr (std::is_same<T, float>::value) return _mm512_fmadd_ps(a, b, c);
+    if constexpr (std::is_same<T, double>::value) return _mm512_fmadd_pd(a, b, c);
+  }
+#endif
   return xsimd::fma(a, b, c);
 }
 
