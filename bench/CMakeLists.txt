@@ -1,7 +1,8 @@
 # impsph_bench: Google Benchmark suite (bench/README.md). Never run by ctest: timings are no tests.
 find_package(benchmark REQUIRED)
 
-add_executable(impsph_bench main.cpp bench_cells.cpp bench_sweep.cpp)
+add_executable(impsph_bench main.cpp bench_cells.cpp bench_sweep.cpp bench_peak.cpp)
+impsph_add_simd_sources(impsph_bench peak_simd.cpp)  # the peak-FMA loop, once per arch
 target_link_libraries(impsph_bench PRIVATE impsph::kernels benchmark::benchmark)
 
 # The IMP and whole-step benchmarks need the driver's integrators.

@@ -47,42 +47,33 @@ struct SweepCase {
   }
 
   // Useful pairs (i != j inside the support, with the sweep's own arithmetic for r2), candidates
-  // (every j the sweep looks at: the cell list's ranges clipped to the x slab, as the sweep does),
-  // and the lanes the SIMD loop executes (full batches, a range tail as one more batch, a range
-  // shorter than a batch scalar).
+  // (every j the scalar sweep looks at: the cell list's pair list of runs), and the lanes the SIMD
+  // loop executes (its pair list of windows: W lanes each).
   void count() {
     const std::size_t W = simd_width<Real>();
     const Real r2max = kernel.support2();
-    const long long ncells = (long long)cells.num_cells();
-    double u = 0, c = 0, l = 0;
-#pragma omp parallel for schedule(dynamic, 64) reduction(+ : u, c, l) num_threads(omp_get_num_procs())
-    for (long long cell = 0; cell < ncells; ++cell) {
-      std::vector<CellRange<Real, Dim>> ranges;
-      cells.candidate_ranges(std::size_t(cell), ranges);
-      std::vector<typename CellList<Real, Dim>::Clipper> clippers;
-      for (const auto& r : ranges) clippers.emplace_back(cells, r);
-      const auto [ib, ie] = cells.owned_particles(std::size_t(cell));
-      for (std::size_t i = ib; i < ie; ++i) {
-        for (std::size_t k = 0; k < ranges.size(); ++k) {
-          const auto& r = ranges[k];
-          const auto [jb, je] = clippers[k](i);
-          const std::size_t len = je - jb;
-          c += double(len);
-          l += double(je >= W ? (len + W - 1) / W * W : len);
-          for (std::size_t j = jb; j < je; ++j) {
-            Real r2 = 0;
-            for (int d = 0; d < Dim; ++d) {
-              const Real dx = (P.x[d][i] - r.shift[d]) - P.x[d][j];
-              r2 = mul_add(dx, dx, r2);
-            }
-            if (r2 < r2max && i != j) u += 1;
+    const auto& runs = cells.pair_list(1);
+    const long long n = (long long)cells.n_owned();
+    double u = 0, c = 0;
+#pragma omp parallel for schedule(dynamic, 64) reduction(+ : u, c) num_threads(omp_get_num_procs())
+    for (long long ii = 0; ii < n; ++ii) {
+      const std::size_t i = std::size_t(ii);
+      for (std::size_t k = runs.start[i]; k < runs.start[i + 1]; ++k) {
+        const PairItem& it = runs.items[k];
+        c += double(it.hi - it.lo);
+        for (std::size_t j = std::size_t(it.j0) + it.lo; j < std::size_t(it.j0) + it.hi; ++j) {
+          Real r2 = 0;
+          for (int d = 0; d < Dim; ++d) {
+            const Real dx = (P.x[d][i] - runs.shifts[it.shift][d]) - P.x[d][j];
+            r2 = mul_add(dx, dx, r2);
           }
+          if (r2 < r2max && i != j) u += 1;
         }
       }
     }
     useful = u;
     candidates = c;
-    simd_lanes = l;
+    simd_lanes = double(cells.n_total() >= W ? cells.pair_list(W).items.size() * W : std::size_t(c));
   }
 
   ParticleArrays<Real, Dim> P;

@@ -92,6 +92,7 @@ ParticleArrays<Real, Dim> jittered_lattice(int nx, double jitter = 0.2, unsigned
 
 void register_cell_benchmarks();
 void register_sweep_benchmarks();
+void register_peak_benchmarks();
 void register_imp_benchmarks();
 
 }  // namespace impsph::bench

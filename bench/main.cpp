@@ -61,6 +61,7 @@ int main(int argc, char** argv) {
     benchmark::AddCustomContext("fixed_iterations", std::to_string(impsph::bench::fixed_iterations()));
   impsph::bench::register_cell_benchmarks();
   impsph::bench::register_sweep_benchmarks();
+  impsph::bench::register_peak_benchmarks();
 #if IMPSPH_BENCH_DRIVER
   impsph::bench::register_imp_benchmarks();
 #endif

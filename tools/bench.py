@@ -5,7 +5,8 @@
   bench.py compare BASELINE.json NEW.json [--threshold 0.10] [--metric real_time|cpu_time|items_per_second|instructions]
   bench.py instructions --out FILE.json [--filter REGEX] [--iterations N] [--bench BINARY]
   bench.py plot FILE.json --out DIR
-  bench.py targets FILE.json       the "Benchmarks" issue's targets, met or not
+  bench.py targets FILE.json [--baseline BASE.json]   the performance targets, met or not,
+                                   fractions of the PeakFma rows, speed-ups over a baseline run
 
 compare exits 0 if no benchmark present in both files got worse by more than the threshold, 1 if
 one did, 2 on bad input (missing or malformed file, no common benchmark). See bench/README.md.
@@ -51,7 +52,7 @@ def cmd_instructions(a):
 
 
 def cmd_targets(a):
-    results = bench.targets(bench.load_results(a.file))
+    results = bench.targets(bench.load_results(a.file), bench.load_results(a.baseline) if a.baseline else None)
     if not results:
         raise bench.BenchError(f"{a.file}: none of the benchmarks the targets need")
     print(bench.format_targets(results))
@@ -101,6 +102,7 @@ def main(argv=None):
 
     t = sub.add_parser("targets", help="check one result file against the issue's performance targets")
     t.add_argument("file")
+    t.add_argument("--baseline", help="a run of the baseline build from the same session: speed-ups over it")
     t.set_defaults(fn=cmd_targets)
 
     a = p.parse_args(argv)

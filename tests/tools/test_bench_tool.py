@@ -188,8 +188,16 @@ class TargetsTest(ToolCase):
         p = self.tool("targets", src)
         self.assertEqual(p.returncode, 0, p.stderr)
         lines = p.stdout.splitlines()
-        self.assertEqual([ln.startswith("MET") for ln in lines], [True, True, False, True, False])
+        # double / float, 2 threads / 1, SIMD / scalar, IMP iterations
+        self.assertEqual([ln.startswith("MET") for ln in lines], [False, True, True, False])
         self.assertEqual(self.tool("targets", self.write("e.json", doc(row("A", 1.0)))).returncode, 2)
+        # With a baseline run of the same session: the speed-up of the float 1-thread sweep (goal 2x in 2D).
+        old = self.write("b.json", doc(row(base.format("simd", "float", 1), 1.0, items=0.5e9)))
+        p = self.tool("targets", src, "--baseline", old)
+        self.assertEqual(p.returncode, 0, p.stderr)
+        lines = p.stdout.splitlines()
+        self.assertIn("baseline", lines[0])
+        self.assertEqual([ln.startswith("MET") for ln in lines], [True, False, True, True, False])
 
 
 class HelpersTest(unittest.TestCase):

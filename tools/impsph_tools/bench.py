@@ -525,31 +525,49 @@ def _lookup(rows, family, **fields):
     return None
 
 
-def targets(doc):
-    """[(description, value, goal, met)] for the targets of the "Benchmarks" issue that the file
-    has results for; value None where a needed row is missing."""
+def targets(doc, base_doc=None):
+    """[(description, value, goal, met)] for the performance targets that the file has results
+    for; value None where a needed row is missing. Fractions of peak use the PeakFma row of the
+    same file (same precision and thread count); with base_doc (a run of the baseline build in
+    the same session), the sweeps' speed-ups over it."""
     rows = representative_rows(doc)
+    base = representative_rows(base_doc) if base_doc else {}
     ips = lambda r: metric_value(r, "items_per_second") if r else None  # noqa: E731
     out = []
 
     def check(text, value, goal):
         out.append((text, value, goal, value is not None and value >= goal))
 
-    sweep = dict(family="GradDiv", dim=2, hdx=2)
-    for n in (10000, 100000, 1000000):
-        f1 = ips(_lookup(rows, **sweep, path="simd", real="float", n=n, omp=1))
-        s1 = ips(_lookup(rows, **sweep, path="scalar", real="float", n=n, omp=1))
-        d1 = ips(_lookup(rows, **sweep, path="simd", real="double", n=n, omp=1))
-        f2 = ips(_lookup(rows, **sweep, path="simd", real="float", n=n, omp=2))
+    def info(text, value):
+        out.append((text, value, None, True))
+
+    configs = ((2, 2, 2.0), (3, 1.3, 3.0))  # dim, h/dx, speed-up goal over the baseline (float)
+    n = 100000
+    for dim, hdx, goal in configs:
+        sweep = dict(family="GradDiv", dim=dim, hdx=hdx, path="simd", n=n)
+        f1 = ips(_lookup(rows, **sweep, real="float", omp=1))
         if f1 is None:
             continue
-        check(f"float SIMD sweep 2D h/dx=2 N={n} 1 thread: useful pairs/s", f1, 1e9)
-        if s1:
-            check(f"  ... / scalar path (same run), N={n}", f1 / s1, 8.0)
+        for real in ("float", "double"):
+            for omp in (1, 2):
+                r = _lookup(rows, **sweep, real=real, omp=omp)
+                p = _lookup(rows, "PeakFma", real=real, omp=omp)
+                ug, pg = (metric_value(r, "useful_gflops") if r else None), (metric_value(p, "gflops") if p else None)
+                if ug and pg:
+                    info(f"{dim}D h/dx={hdx} {real} {omp} thr: useful GFLOP/s {ug:.1f} / peak FMA {pg:.1f} = fraction of peak", ug / pg)
+                b = ips(_lookup(base, **sweep, real=real, omp=omp))
+                if b and r:
+                    g = goal if real == "float" and omp == 1 else 1.0
+                    check(f"{dim}D h/dx={hdx} {real} {omp} thr: useful pairs/s / baseline (same session)", ips(r) / b, g)
+        d1 = ips(_lookup(rows, **sweep, real="double", omp=1))
+        f2 = ips(_lookup(rows, **sweep, real="float", omp=2))
         if d1:
-            check(f"  double / float SIMD, N={n}", d1 / f1, 0.5)
-        if f2 and n == 100000:
-            check(f"  2 threads / 1 thread, float SIMD, N={n}", f2 / f1, 1.8)
+            check(f"{dim}D h/dx={hdx}: double / float SIMD, 1 thread", d1 / f1, 0.5)
+        if f2:
+            check(f"{dim}D h/dx={hdx}: 2 threads / 1 thread, float SIMD", f2 / f1, 1.8)
+        s1 = ips(_lookup(rows, "GradDiv", dim=dim, hdx=hdx, path="scalar", real="float", n=n, omp=1))
+        if s1 and dim == 2:
+            check(f"{dim}D h/dx={hdx}: SIMD / scalar path, float, 1 thread", f1 / s1, 8.0)
     imp = ips(_lookup(rows, "ImpIterations", real="float", nx=316, omp=2))
     if imp is not None:
         check("IMP iterations/s, 2D N=1e5 float, 2 threads", imp, 300.0)
@@ -560,5 +578,8 @@ def format_targets(results):
     lines = []
     for text, value, goal, met in results:
         v = "-" if value is None else f"{value:.4g}"
-        lines.append(f"{'MET    ' if met else 'NOT MET'}  {text}: {v} (target >= {goal:g})")
+        if goal is None:
+            lines.append(f"         {text}: {v}")
+        else:
+            lines.append(f"{'MET    ' if met else 'NOT MET'}  {text}: {v} (target >= {goal:g})")
     return "\n".join(lines)
