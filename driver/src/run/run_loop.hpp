@@ -236,6 +236,8 @@ class RunLoop {
       rep = integrator_.step(P_, dt);
     } catch (const std::domain_error& e) {  // the neighbour search met a state that flew apart
       throw Diverged(e.what());
+    } catch (const NonFinitePosition& e) {
+      throw Diverged(e.what());
     }
     try {
       const auto& C = P_;
