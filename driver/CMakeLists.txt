@@ -13,6 +13,7 @@ add_library(impsph_driver STATIC
   src/solvers/registry.cpp
   src/solvers/relaxation.cpp
   src/solvers/anderson.cpp
+  src/solvers/newton.cpp
   src/integrators/registry.cpp
   src/integrators/imp.cpp
   src/integrators/explicit.cpp

@@ -54,6 +54,28 @@ TEST(Anderson, ConvergesToTheRelaxedSolution) {
   for (std::size_t i = 0; i < ra.size(); ++i) ASSERT_NEAR(ra[i], rr[i], 1e-9);
 }
 
+// Newton-Krylov finds the same fixed point as relaxation, as Anderson does (same argument and
+// bound as above).
+TEST(NewtonKrylov, ConvergesToTheRelaxedSolution) {
+  RunConfig c = base(2.0, "relax");
+  c.solver.alpha = 0.5;
+  c.integrator.tol = 1e-12;
+  c.integrator.max_iters = 2000;
+  Stepper<double, 2> relax(c);
+  c.solver.solver = "newton";
+  c.integrator.max_iters = 100;
+  Stepper<double, 2> newton(c);
+  const test::RunStats r = relax.advance(5), n = newton.advance(5);
+  EXPECT_EQ(r.unconverged, 0);
+  EXPECT_EQ(n.unconverged, 0);
+  EXPECT_LT(n.sweeps, r.sweeps);
+  for (FieldId f : {relax.particles.rho(), relax.particles.x()[0], relax.particles.x()[1], relax.particles.u()[0],
+                    relax.particles.u()[1]}) {
+    const auto a = newton.by_id(f), b = relax.by_id(f);  // the same handles in both runs
+    for (std::size_t i = 0; i < a.size(); ++i) ASSERT_NEAR(a[i], b[i], 1e-9);
+  }
+}
+
 // CFL 10 with the mid-point positions held at the step start (AQUAgpusph's default), where the
 // map is the acoustic one: with a budget of 160 sweeps a step Anderson reaches 1e-6 every step,
 // relaxation at the paper's alpha = 0.99 does not come close (0.997 gained per sweep).

@@ -114,7 +114,9 @@ INSTANTIATE_TEST_SUITE_P(
                       BadInput{"normal-impact --cfl 2 --dt-min 3", "--dt-min"},
                       BadInput{"normal-impact --dt-grow-after 0", "--dt-grow-after"},
                       BadInput{"normal-impact --dt-control sometimes", "--dt-control"},
-                      BadInput{"normal-impact --nx 20.5", "integer"}),
+                      BadInput{"normal-impact --nx 20.5", "integer"},
+                      BadInput{"normal-impact --krylov-dim 0", "--krylov-dim"},
+                      BadInput{"normal-impact --scheme rk4 --solver newton", "--solver"}),
     [](const ::testing::TestParamInfo<BadInput>& info) {
       std::string name = info.param.args;
       for (char& ch : name)

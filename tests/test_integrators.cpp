@@ -41,7 +41,7 @@ TEST(ImpArithmetic, StateEnergyDepartsFromIntegrated) {
 }
 
 // The paper's setting: CFL 10, 1600 relaxed iterations from alpha = 0.99. Relaxation only gets
-// residuals to ~1e-3 there, yet the new rule keeps the state energy within ~3e-4 (METHOD.md);
+// residuals to ~1e-3 there, yet the new rule keeps the state energy within ~3e-4 (docs/solver.md);
 // 2e-3 bounds it with margin while the old rule's drift is ~100x larger.
 TEST(ImpGeometric, BoundedDriftAtCfl10) {
   RunConfig c;

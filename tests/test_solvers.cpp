@@ -108,13 +108,18 @@ std::vector<Eigen::VectorXd> iterate(FixedPointSolver<double>& solver, PlainStor
   };
   FixedPointProblem<double> problem;
   problem.weights.assign(std::size_t(components), 1.0);
+  problem.evaluate = [&] { put(gz, g(get(z))); };
   solver.start(problem);
   put(z, z0);
   std::vector<Eigen::VectorXd> zs{z0};
+  bool evaluated = false;
   for (int k = 0; k < iters; ++k) {
+    if (!evaluated) problem.evaluate();
     const Eigen::VectorXd zk = get(z);
-    put(gz, g(zk));
-    solver.update(block(z), block(gz), k, (g(zk) - zk).norm());
+    evaluated = solver.update(block(z), block(gz), k, (g(zk) - zk).norm());
+    if (evaluated) {
+      EXPECT_LT((get(gz) - g(get(z))).norm(), 1e-12 * (1 + get(gz).norm())) << "G was not at z";
+    }
     zs.push_back(get(z));
   }
   return zs;
@@ -174,6 +179,34 @@ TEST(Relaxation, IsTheStationaryIteration) {
     EXPECT_LT((zs[std::size_t(k)] - zstar - e).norm(), 1e-13) << k;
   }
   EXPECT_DOUBLE_EQ(relax->relax_factor(), 0.4);
+}
+
+// Newton-Krylov on a linear map: F is affine and the directional differences are exact up to
+// rounding (eps ~ 1.5e-8: relative error ~ 1e-16 / 1.5e-8 ~ 1e-8 in J v), so each Newton step
+// reduces |F| by its forcing term: 0.3 first, then 0.9 (|F_k| / |F_k-1|)^2 (Eisenstat-Walker):
+// the convergence is superlinear, and six steps take the error below 1e-9 of its start.
+TEST(NewtonKrylov, ConvergesSuperlinearlyOnALinearMap) {
+  const int components = 2, n = 10, size = components * n;
+  const LinearMap g = skew_map(size, 0.5, 3.0, 5u);
+  const Eigen::MatrixXd I = Eigen::MatrixXd::Identity(size, size);
+  const Eigen::VectorXd zstar = (I - g.A).lu().solve(g.b);
+  const Eigen::VectorXd z0 = Eigen::VectorXd::Zero(size);
+  SolverSettings s;
+  s.solver = "newton";
+  s.krylov_dim = size;
+  PlainStore store(n);
+  auto newton = make_solver<double>(s, store, components);
+  const auto zs = iterate(*newton, store, components, g, z0, 6);
+  std::vector<double> e;
+  for (const auto& z : zs) e.push_back((z - zstar).norm());
+  for (std::size_t k = 1; k < e.size(); ++k) {
+    if (e[k - 1] > 1e-12 * e[0]) {
+      EXPECT_LT(e[k], e[k - 1]) << k;  // above rounding
+    }
+  }
+  EXPECT_LT(e[3] / e[2], e[2] / e[1]);  // the rate improves step by step
+  EXPECT_LT(e[6], 1e-9 * e[0]);
+  EXPECT_EQ(newton->counts().restarts, 0);  // every line search accepted a trial
 }
 
 }  // namespace

@@ -64,17 +64,15 @@ class ImpIntegrator final : public Integrator<typename M::real_type, M::dim> {
   StepReport step(Particles<Real, Dim>& P, double dt) override {
     StepReport rep;
     nb_.start_step();
-    const long sweeps0 = nb_.sweeps(), sorts0 = nb_.sorts();
-    solver_->start(problem(P, dt));
+    int it = 0;
+    FixedPointProblem<Real> pb = problem(P, dt);
+    pb.evaluate = [&] { evaluate(P, dt, it); };
+    solver_->start(pb);
     const SolverCounts before = solver_->counts();
-    const std::size_t n = P.size();
-    for (int it = 0; it < cfg_.max_iters; ++it) {
-      build_mid_state(P, dt, it);
-      const VectorId<Dim>& xs = cfg_.positions == MidPositions::mid ? x_mid_ : P.x();
-      nb_.prepare(P, xs);
-      model_.operators(nb_, std::as_const(P)[xs], std::as_const(P)[u_mid_], P[vol_], P[p_mid_], P[grad_], P[div_], n);
-      Powers powers;
-      const ResidualStats r = rates_and_residuals(P, dt, powers);
+    bool evaluated = false;  // the solver left G(z) evaluated at its new iterate
+    for (; it < cfg_.max_iters; ++it) {
+      if (!evaluated) evaluate(P, dt, it);
+      const ResidualStats& r = last_;
       rep.iters = it + 1;
       if (this->on_iteration) this->on_iteration(it, r.p95);
       // A residual this large means the iterate is no longer a state of the fluid (velocity
@@ -82,7 +80,7 @@ class ImpIntegrator final : public Integrator<typename M::real_type, M::dim> {
       if (!std::isfinite(r.p95) || !std::isfinite(r.max) || r.max > 1e6)
         throw Diverged("fixed-point iteration " + std::to_string(it) + " diverged (largest residual " +
                        std::to_string(r.max) + ")");
-      rep.powers = powers;
+      rep.powers = last_powers_;
       rep.residual = r.p95;
       rep.residual_max = r.max;
       rep.residual_power = r.power;
@@ -94,7 +92,7 @@ class ImpIntegrator final : public Integrator<typename M::real_type, M::dim> {
         break;
       }
       // Otherwise (also after the last allowed iteration) the solver's update.
-      solver_->update(unknowns(P), rates(P), it, r.p95);
+      evaluated = solver_->update(unknowns(P), rates(P), it, r.p95);
     }
     if (!rep.converged) solver_->finish_unconverged(unknowns(P));
     rep.relax_factor = solver_->relax_factor();
@@ -103,8 +101,6 @@ class ImpIntegrator final : public Integrator<typename M::real_type, M::dim> {
     rep.solver.dropped = after.dropped - before.dropped;
     rep.solver.backtracks = after.backtracks - before.backtracks;
     commit(P, dt);
-    rep.sweeps = nb_.sweeps() - sweeps0;
-    rep.sorts = nb_.sorts() - sorts0;
     return rep;
   }
 
@@ -119,12 +115,25 @@ class ImpIntegrator final : public Integrator<typename M::real_type, M::dim> {
     return b;
   }
 
+  // G at the present guess: the mid state, one sweep at its positions, the rates, powers and
+  // residuals (kept in last_ and last_powers_).
+  void evaluate(Particles<Real, Dim>& P, double dt, int it) {
+    build_mid_state(P, dt, it);
+    const VectorId<Dim>& xs = cfg_.positions == MidPositions::mid ? x_mid_ : P.x();
+    nb_.prepare(P, xs);
+    model_.operators(nb_, std::as_const(P)[xs], std::as_const(P)[u_mid_], P[vol_], P[p_mid_], P[grad_], P[div_],
+                     P.size());
+    last_ = rates_and_residuals(P, dt, last_powers_);
+  }
+
   // The weights of the acoustic energy norm, and the rule's domain: rho_n+1 = rho_n + dt d must
   // give a mid state.
   FixedPointProblem<Real> problem(Particles<Real, Dim>& P, double dt) const {
     FixedPointProblem<Real> pb;
     pb.weights.assign(std::size_t(Dim), dt / model_.sound_speed());
     pb.weights.push_back(dt / model_.reference_density());
+    // The weighted norm is sqrt(sum r_i^2): about tol sqrt(n) when the percentile meets tol.
+    pb.target_norm = cfg_.tol * std::sqrt(double(P.size()));
     const Real dtr = Real(dt);
     pb.outside = [&P, dtr](const Block<Real>& z) {
       const Real* rho = P[P.rho()];
@@ -256,6 +265,8 @@ class ImpIntegrator final : public Integrator<typename M::real_type, M::dim> {
   VectorId<Dim> a_, a_star_, x_mid_, u_mid_, grad_;
   FieldId d_, d_star_, rho_mid_, p_mid_, vol_, resid_, div_;
   std::unique_ptr<FixedPointSolver<Real>> solver_;
+  ResidualStats last_;
+  Powers last_powers_;
 };
 
 }  // namespace

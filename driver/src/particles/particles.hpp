@@ -96,19 +96,24 @@ class Particles final : public FieldStore<Real> {
   std::vector<std::uint32_t>& ids() { return id_; }
   const std::vector<std::uint32_t>& ids() const { return id_; }
 
-  // Exchanges two fields' values in O(1) (e.g. an iterate and the map's value).
+  // Exchanges two fields' values in O(1) (e.g. an iterate and the map's value): the two names
+  // trade storage, so arrays looked up before refer to the other name afterwards.
   void swap(FieldId a, FieldId b) { std::swap(fields_[std::size_t(a.index)].values, fields_[std::size_t(b.index)].values); }
 
-  // Reorders every field and the ids: new[i] = old[perm[i]].
+  // Reorders every field and the ids: new[i] = old[perm[i]]. In place: a field's storage never
+  // moves once registered, so arrays looked up before a re-sort (e.g. by a solver in the middle
+  // of an update) stay valid and see the new order.
   void apply(const std::vector<std::size_t>& perm) {
     if (perm.size() != n_) throw std::logic_error("a permutation of the wrong length");
     tmp_.resize(n_);
     const long long n = (long long)n_;
     for (Field& f : fields_) {
       Real* v = f.values.data();
+      Real* t = tmp_.data();
 #pragma omp parallel for schedule(static)
-      for (long long i = 0; i < n; ++i) tmp_[std::size_t(i)] = v[perm[std::size_t(i)]];
-      std::swap(f.values, tmp_);
+      for (long long i = 0; i < n; ++i) t[i] = v[perm[std::size_t(i)]];
+#pragma omp parallel for schedule(static)
+      for (long long i = 0; i < n; ++i) v[i] = t[i];
     }
     std::vector<std::uint32_t> ids(n_);
 #pragma omp parallel for schedule(static)

@@ -25,6 +25,7 @@
 #include <Eigen/Dense>
 
 #include "impsph/reduce.hpp"
+#include "solvers/block_ops.hpp"
 #include "solvers/fixed_point.hpp"
 
 namespace impsph {
@@ -74,7 +75,7 @@ class Anderson final : public FixedPointSolver<Real> {
       for (int c = 0; c < k_; ++c) z.c[std::size_t(c)][i] = Real(double(zb[std::size_t(c)][i]) / w[std::size_t(c)]);
   }
 
-  void update(const Block<Real>& z, const Block<Real>& g, int, double) override {
+  bool update(const Block<Real>& z, const Block<Real>& g, int, double) override {
     const std::vector<double>& w = problem_.weights;
     const std::size_t n = z.n;
     const int slot = head_;
@@ -124,7 +125,7 @@ class Anderson final : public FixedPointSolver<Real> {
       step_beta_ = std::max(0.5 * step_beta_, 1e-3);
       restart_from_best(z);
       keep_in_domain(z);
-      return;
+      return false;
     }
     if (fnorm <= best_) {
       if (fnorm < 0.99 * best_) since_best_ = 0;
@@ -143,6 +144,7 @@ class Anderson final : public FixedPointSolver<Real> {
     const std::vector<double> gamma = solve(rhs);
     next_iterate(z, columns(), gamma);  // columns() after any drops
     keep_in_domain(z);
+    return false;
   }
 
  private:
@@ -176,29 +178,17 @@ class Anderson final : public FixedPointSolver<Real> {
           const std::size_t len = i1 - i0;
           for (int c = 0; c < k_; ++c) {
             const Real* fc = f[std::size_t(c)] + i0;
-            s[std::size_t(nd - 1)] += dot(fc, fc, len);
+            s[std::size_t(nd - 1)] += block_ops::dot(fc, fc, len);
             for (int j = 0; j < nc; ++j) {
               const Real* fj = dcols[std::size_t(j)][std::size_t(c)] + i0;
-              if (push) s[std::size_t(j)] += dot(fj, dslot[std::size_t(c)] + i0, len);
-              s[std::size_t((push ? nc : 0) + j)] += dot(fj, fc, len);
+              if (push) s[std::size_t(j)] += block_ops::dot(fj, dslot[std::size_t(c)] + i0, len);
+              s[std::size_t((push ? nc : 0) + j)] += block_ops::dot(fj, fc, len);
             }
           }
         },
         [](std::vector<double>& total, const std::vector<double>& s) {
           for (std::size_t k = 0; k < s.size(); ++k) total[k] += s[k];
         });
-  }
-
-  // Eight interleaved partial sums combined pairwise: an association fixed in the source, which
-  // the compiler vectorises without changing (an omp simd reduction lets every build choose its
-  // own, and the sanitizer build chose differently from Release).
-  static double dot(const Real* a, const Real* b, std::size_t n) {
-    double s[8] = {};
-    std::size_t i = 0;
-    for (; i + 8 <= n; i += 8)
-      for (int l = 0; l < 8; ++l) s[l] += double(a[i + l]) * double(b[i + l]);
-    for (int l = 0; i < n; ++i, ++l) s[l] += double(a[i]) * double(b[i]);
-    return ((s[0] + s[1]) + (s[2] + s[3])) + ((s[4] + s[5]) + (s[6] + s[7]));
   }
 
   // Least squares through the Jacobi-scaled normal equations; drops the oldest columns while

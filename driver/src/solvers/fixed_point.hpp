@@ -3,7 +3,7 @@
 // rates a_0..a_Dim-1 and d of every particle). A solver sees only the arrays:
 //
 //   start(problem)             a new step: the norm's weights and the map's domain
-//   update(z, G(z), residual)  overwrites z with the next iterate
+//   update(z, G(z), residual)  overwrites z with the next iterate (and may evaluate G itself)
 //   finish_unconverged(z)      the iterate a step that ran out of iterations ends on
 //
 // The caller evaluates G. Solvers keep their history in fields of a FieldStore (the particles),
@@ -34,6 +34,12 @@ struct FixedPointProblem {
   std::vector<double> weights;
   // How many entries of an iterate lie outside the map's domain (0: G can be evaluated there).
   std::function<long long(const Block<Real>&)> outside;
+  // Evaluates the map at the present contents of z (the block update() was given) into g: one
+  // sweep. For solvers that need more than the caller's one evaluation per iteration (Newton).
+  std::function<void()> evaluate;
+  // The weighted 2-norm of G(z) - z below which the caller will stop (0: unknown), so that a
+  // solver does not solve its inner problems more tightly than that.
+  double target_norm = 0;
 };
 
 struct SolverCounts {
@@ -48,8 +54,9 @@ class FixedPointSolver {
   virtual ~FixedPointSolver() = default;
   virtual void start(const FixedPointProblem<Real>& problem) = 0;
   // z: the current iterate, g = G(z); iteration counts from 0 within the step; residual is the
-  // caller's measure of G(z) - z (the 95th percentile of the per-particle residual).
-  virtual void update(const Block<Real>& z, const Block<Real>& g, int iteration, double residual) = 0;
+  // caller's measure of G(z) - z (the 95th percentile of the per-particle residual). Returns true
+  // when it has left g = G(z) for the new z (it evaluated the map there itself).
+  virtual bool update(const Block<Real>& z, const Block<Real>& g, int iteration, double residual) = 0;
   virtual void finish_unconverged(const Block<Real>&) {}
   // The relaxation factor in use (0 for solvers that do not relax).
   virtual double relax_factor() const { return 0; }

@@ -8,11 +8,14 @@ template <class Real>
 std::unique_ptr<FixedPointSolver<Real>> make_relaxation(const SolverSettings&);
 template <class Real>
 std::unique_ptr<FixedPointSolver<Real>> make_anderson(const SolverSettings&, FieldStore<Real>&, int);
+template <class Real>
+std::unique_ptr<FixedPointSolver<Real>> make_newton(const SolverSettings&, FieldStore<Real>&, int);
 
 const std::vector<SolverEntry>& solvers() {
   static const std::vector<SolverEntry> list = {
       {"relax", "relaxation z <- f z + (1 - f) G(z) (--relax, --alpha, --mindec, --inc)"},
       {"anderson", "Anderson acceleration, type II (--anderson-depth, --anderson-damping)"},
+      {"newton", "Jacobian-free Newton-Krylov, GMRES with Eisenstat-Walker forcing (--krylov-dim)"},
   };
   return list;
 }
@@ -27,6 +30,7 @@ template <class Real>
 std::unique_ptr<FixedPointSolver<Real>> make_solver(const SolverSettings& s, FieldStore<Real>& store, int components) {
   if (s.solver == "relax") return make_relaxation<Real>(s);
   if (s.solver == "anderson") return make_anderson<Real>(s, store, components);
+  if (s.solver == "newton") return make_newton<Real>(s, store, components);
   throw std::invalid_argument("unknown fixed-point solver '" + s.solver + "'");
 }
 

@@ -20,7 +20,7 @@ class RelaxationSolver final : public FixedPointSolver<Real> {
     prev_ = std::numeric_limits<double>::infinity();
   }
 
-  void update(const Block<Real>& z, const Block<Real>& g, int iteration, double residual) override {
+  bool update(const Block<Real>& z, const Block<Real>& g, int iteration, double residual) override {
     if (s_.relax == Relaxation::automatic && iteration > 0 && residual > s_.mindec * prev_)
       f_ = s_.inc + (1 - s_.inc) * f_;
     prev_ = residual;
@@ -32,6 +32,7 @@ class RelaxationSolver final : public FixedPointSolver<Real> {
 #pragma omp parallel for schedule(static)
       for (long long i = 0; i < n; ++i) zc[i] = f * zc[i] + keep * gc[i];
     }
+    return false;
   }
 
   double relax_factor() const override { return f_; }

@@ -19,6 +19,7 @@ struct SolverSettings {
   double inc = 0.25;    // auto: f <- inc + (1 - inc) f
   int anderson_depth = 10;
   double anderson_damping = 0.5;
+  int krylov_dim = 30;  // Newton-Krylov: GMRES restart length
 };
 
 std::vector<std::string> solver_names();
@@ -40,6 +41,8 @@ inline const options::Table<SolverSettings>& solver_options() {
                     .require<long long>([](long long v) { return v >= 1 && v <= 100; }, "be in [1, 100]"));
     t.push_back(options::number("anderson-damping", &S::anderson_damping, "Anderson: damping beta in (0, 1]")
                     .require<double>([](double v) { return v > 0 && v <= 1; }, "be in (0, 1]"));
+    t.push_back(options::number("krylov-dim", &S::krylov_dim, "Newton-Krylov: GMRES restart length")
+                    .require<long long>([](long long v) { return v >= 1 && v <= 200; }, "be in [1, 200]"));
     return t;
   }();
   return rows;

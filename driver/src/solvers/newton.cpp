@@ -1,0 +1,389 @@
+// Jacobian-free Newton-Krylov for z = G(z): Newton on F(z) = G(z) - z, each Newton step
+//   solve J_F(z) delta = -F(z) by restarted GMRES(m),   J_F v = (G(z + eps v) - G(z)) / eps - v,
+// with the Eisenstat-Walker forcing term (choice 2) as the GMRES tolerance, then a backtracking
+// line search on |F| along delta that also halves the step until the trial point lies in the
+// map's domain (the IMP: every rho_n+1 > 0).
+//
+// Everything is done in the weighted variables w z (the problem's weights), where the 2-norm is
+// the caller's energy norm. Every evaluation of G (a product, a line-search trial) is one sweep of
+// the caller; the point the solver returns has been evaluated (update() returns true), so the
+// caller does not evaluate it again. The Krylov basis is kept in fields of the store, so a
+// re-sort during a product reorders it with everything else. Dot products are summed in fixed
+// chunks: results do not depend on the thread count.
+//
+// Directional differences, not an exact tangent sweep: a tangent of the map needs the derivative
+// of the kernel gradient with respect to the positions (the mid-point positions depend on the
+// rates), a second evaluator that costs a sweep as well; a difference costs one sweep and, with
+// eps = sqrt(eps_machine (1 + |w z|)), is accurate to about sqrt(eps_machine) relative (1e-8 in
+// double), far below the forcing terms Newton needs (docs/solver.md has the measurements).
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "solvers/block_ops.hpp"
+#include "solvers/fixed_point.hpp"
+
+namespace impsph {
+
+namespace {
+
+template <class Real>
+class NewtonKrylov final : public FixedPointSolver<Real> {
+ public:
+  NewtonKrylov(FieldStore<Real>& store, int components, int krylov_dim)
+      : store_(store), k_(components), m_(krylov_dim) {
+    auto alloc = [&](const std::string& name) {
+      std::vector<FieldId> b;
+      for (int c = 0; c < k_; ++c) b.push_back(store.add("newton." + name + "." + std::to_string(c), Keep::scratch));
+      return b;
+    };
+    for (int j = 0; j <= m_; ++j) basis_.push_back(alloc("v" + std::to_string(j)));
+    z0_ = alloc("z0");
+    g0_ = alloc("g0");
+    step_ = alloc("delta");
+    best_ = alloc("best");
+  }
+
+  void start(const FixedPointProblem<Real>& problem) override {
+    problem_ = problem;
+    prev_norm_ = -1;
+    eta_prev_ = eta_first;
+  }
+
+  SolverCounts counts() const override { return counts_; }
+
+  bool update(const Block<Real>& z, const Block<Real>& g, int, double) override {
+    const std::size_t n = z.n;
+    copy_into(z, z0_);
+    copy_into(g, g0_);
+    const double f0 = norm_f(z, g);
+    if (!(f0 > 0)) return false;  // already the fixed point (or nothing to solve)
+
+    // Eisenstat-Walker, choice 2: eta = gamma (|F_k| / |F_k-1|)^2, safeguarded, and never below
+    // what the caller's tolerance needs (no oversolving of the last step).
+    double eta = eta_first;
+    if (prev_norm_ > 0) {
+      const double ratio = f0 / prev_norm_;
+      eta = ew_gamma * ratio * ratio;
+      const double floor_prev = ew_gamma * eta_prev_ * eta_prev_;
+      if (floor_prev > 0.1) eta = std::max(eta, floor_prev);
+    }
+    if (problem_.target_norm > 0) eta = std::max(eta, 0.5 * problem_.target_norm / f0);
+    eta = std::min(eta, eta_max);
+    eta_prev_ = eta;
+    prev_norm_ = f0;
+
+    gmres(z, g, f0, eta, n);
+
+    // Line search along delta from z0: halve into the domain, then until |F| falls enough.
+    double lambda = 1.0, best = f0;
+    bool have_best = false;
+    for (int tries = 0; tries <= max_backtracks; ++tries) {
+      set_trial(z, lambda);
+      if (problem_.outside && problem_.outside(z) > 0) {
+        ++counts_.backtracks;
+        lambda *= 0.5;
+        continue;
+      }
+      problem_.evaluate();
+      const double f = norm_f(z, g);
+      if (std::isfinite(f) && f <= (1 - armijo * lambda) * f0) return true;
+      if (std::isfinite(f) && f < best) {
+        best = f;
+        copy_into(z, best_);
+        have_best = true;
+      }
+      ++counts_.backtracks;
+      lambda *= 0.5;
+    }
+    // No sufficient decrease along this direction (the linear model is poor here): keep the best
+    // trial if it improved at all, else stay at z0; either way evaluate where we end.
+    ++counts_.restarts;
+    copy_from(have_best ? best_ : z0_, z);
+    problem_.evaluate();
+    return true;
+  }
+
+ private:
+  using Fields = std::vector<FieldId>;
+
+  // Eisenstat-Walker constants (their choice 2; the first forcing term as PETSc's default).
+  static constexpr double eta_first = 0.3, eta_max = 0.9, ew_gamma = 0.9, armijo = 1e-4;
+  static constexpr int max_backtracks = 12, max_cycles = 3;
+
+  std::vector<Real*> ptrs(const Fields& f) const {
+    std::vector<Real*> p;
+    for (const FieldId id : f) p.push_back(store_.data(id));
+    return p;
+  }
+
+  void copy_into(const Block<Real>& b, const Fields& to) const {
+    for (int c = 0; c < k_; ++c) {
+      const Real* src = b.c[std::size_t(c)];
+      Real* dst = store_.data(to[std::size_t(c)]);
+      std::copy(src, src + b.n, dst);
+    }
+  }
+  void copy_from(const Fields& from, const Block<Real>& b) const {
+    for (int c = 0; c < k_; ++c) {
+      const Real* src = store_.data(from[std::size_t(c)]);
+      std::copy(src, src + b.n, b.c[std::size_t(c)]);
+    }
+  }
+
+  // |w (g - z)|
+  double norm_f(const Block<Real>& z, const Block<Real>& g) const {
+    const std::vector<double>& w = problem_.weights;
+    const double s = reduce_in_chunks(
+        z.n, 0.0,
+        [&](std::size_t i0, std::size_t i1, double& acc) {
+          for (int c = 0; c < k_; ++c) {
+            const double wc = w[std::size_t(c)];
+            const Real* zc = z.c[std::size_t(c)];
+            const Real* gc = g.c[std::size_t(c)];
+            double part[8] = {};
+            std::size_t i = i0;
+            for (; i + 8 <= i1; i += 8)
+              for (int l = 0; l < 8; ++l) {
+                const double f = wc * (double(gc[i + l]) - double(zc[i + l]));
+                part[l] += f * f;
+              }
+            for (int l = 0; i < i1; ++i, ++l) {
+              const double f = wc * (double(gc[i]) - double(zc[i]));
+              part[l] += f * f;
+            }
+            acc += ((part[0] + part[1]) + (part[2] + part[3])) + ((part[4] + part[5]) + (part[6] + part[7]));
+          }
+        },
+        [](double& total, double s) { total += s; });
+    return std::sqrt(s);
+  }
+
+  // z = z0 + lambda delta (delta unweighted).
+  void set_trial(const Block<Real>& z, double lambda) const {
+    const auto z0 = ptrs(z0_), d = ptrs(step_);
+    const long long n = (long long)z.n;
+    for (int c = 0; c < k_; ++c) {
+      Real* zc = z.c[std::size_t(c)];
+      const Real *z0c = z0[std::size_t(c)], *dc = d[std::size_t(c)];
+#pragma omp parallel for schedule(static)
+      for (long long i = 0; i < n; ++i) zc[i] = Real(double(z0c[i]) + lambda * double(dc[i]));
+    }
+  }
+
+  // out = J_F v in weighted variables: w (G(z0 + eps v / w) - G(z0)) / eps - v, one evaluation.
+  // The probe is pulled back into the map's domain by halving eps.
+  void jacobian_times(const Block<Real>& z, const Block<Real>& g, const Fields& v, const Fields& out,
+                      double znorm) {
+    const std::vector<double>& w = problem_.weights;
+    const double eps_machine = std::numeric_limits<Real>::epsilon();
+    double eps = std::sqrt(eps_machine * (1 + znorm));
+    const auto z0 = ptrs(z0_), g0 = ptrs(g0_), vp = ptrs(v), op = ptrs(out);
+    const long long n = (long long)z.n;
+    for (int halvings = 0;; ++halvings) {
+      for (int c = 0; c < k_; ++c) {
+        Real* zc = z.c[std::size_t(c)];
+        const Real *z0c = z0[std::size_t(c)], *vc = vp[std::size_t(c)];
+        const double s = eps / w[std::size_t(c)];
+#pragma omp parallel for schedule(static)
+        for (long long i = 0; i < n; ++i) zc[i] = Real(double(z0c[i]) + s * double(vc[i]));
+      }
+      if (!problem_.outside || problem_.outside(z) == 0 || halvings >= 30) break;
+      eps *= 0.5;
+    }
+    problem_.evaluate();
+    for (int c = 0; c < k_; ++c) {
+      const Real *gc = g.c[std::size_t(c)], *g0c = g0[std::size_t(c)], *vc = vp[std::size_t(c)];
+      Real* oc = op[std::size_t(c)];
+      const double s = w[std::size_t(c)] / eps;
+#pragma omp parallel for schedule(static)
+      for (long long i = 0; i < n; ++i) oc[i] = Real(s * (double(gc[i]) - double(g0c[i])) - double(vc[i]));
+    }
+  }
+
+  // |v|, then v /= |v|.
+  double normalise(const Fields& v, std::size_t n) const {
+    const auto p = ptrs(v);
+    const double nv = std::sqrt(block_ops::dots<Real>({p}, p, n)[0]);
+    if (nv > 0) scale(v, 1.0 / nv, n);
+    return nv;
+  }
+  void scale(const Fields& v, double s, std::size_t n) const {
+    for (Real* c : ptrs(v)) {
+      const long long m = (long long)n;
+#pragma omp parallel for schedule(static)
+      for (long long i = 0; i < m; ++i) c[i] = Real(s * double(c[i]));
+    }
+  }
+  // v -= sum_j h_j basis_j
+  void subtract(const Fields& v, const std::vector<double>& h, std::size_t n) const {
+    const auto vp = ptrs(v);
+    std::vector<std::vector<Real*>> bs;
+    for (std::size_t j = 0; j < h.size(); ++j) bs.push_back(ptrs(basis_[j]));
+    const long long m = (long long)n;
+    for (int c = 0; c < k_; ++c) {
+      Real* vc = vp[std::size_t(c)];
+#pragma omp parallel for schedule(static)
+      for (long long i = 0; i < m; ++i) {
+        double x = double(vc[i]);
+        for (std::size_t j = 0; j < h.size(); ++j) x -= h[j] * double(bs[j][std::size_t(c)][i]);
+        vc[i] = Real(x);
+      }
+    }
+  }
+
+  // Restarted GMRES(m) for J_F delta = -F in weighted variables, from delta = 0, to
+  // |F + J_F delta| <= eta |F|. Leaves the unweighted delta in step_.
+  void gmres(const Block<Real>& z, const Block<Real>& g, double f0, double eta, std::size_t n) {
+    const std::vector<double>& w = problem_.weights;
+    const long long nn = (long long)n;
+    const double znorm = [&] {
+      const auto zp = ptrs(z0_);
+      double s = 0;
+      for (int c = 0; c < k_; ++c) {
+        const std::vector<Real*> one{zp[std::size_t(c)]};
+        s += w[std::size_t(c)] * w[std::size_t(c)] * block_ops::dots<Real>({one}, one, n)[0];
+      }
+      return std::sqrt(s);
+    }();
+    // delta (weighted) accumulates in step_, starting at zero.
+    for (Real* c : ptrs(step_)) std::fill(c, c + n, Real(0));
+    // The first basis vector: -w F / |F|.
+    {
+      const auto v0 = ptrs(basis_[0]), z0 = ptrs(z0_), g0 = ptrs(g0_);
+      for (int c = 0; c < k_; ++c) {
+        const double wc = w[std::size_t(c)];
+        Real* vc = v0[std::size_t(c)];
+        const Real *zc = z0[std::size_t(c)], *gc = g0[std::size_t(c)];
+#pragma omp parallel for schedule(static)
+        for (long long i = 0; i < nn; ++i) vc[i] = Real(-wc * (double(gc[i]) - double(zc[i])) / f0);
+      }
+    }
+    double beta = f0;
+    const double goal = eta * f0;
+    for (int cycle = 0; cycle < max_cycles; ++cycle) {
+      // Arnoldi with classical Gram-Schmidt, twice (one fused pass of dot products each).
+      std::vector<std::vector<double>> H(std::size_t(m_) + 1, std::vector<double>(std::size_t(m_), 0.0));
+      const std::size_t m = std::size_t(m_);
+      std::vector<double> cs(m, 0.0), sn(m, 0.0), e(m + 1, 0.0);
+      e[0] = beta;
+      int used = 0;
+      for (int j = 0; j < m_; ++j) {
+        const Fields& next = basis_[std::size_t(j) + 1];
+        jacobian_times(z, g, basis_[std::size_t(j)], next, znorm);
+        std::vector<std::vector<Real*>> prev;
+        for (int i = 0; i <= j; ++i) prev.push_back(ptrs(basis_[std::size_t(i)]));
+        for (int pass = 0; pass < 2; ++pass) {
+          const std::vector<double> h = block_ops::dots<Real>(prev, ptrs(next), n);
+          subtract(next, h, n);
+          for (int i = 0; i <= j; ++i) H[std::size_t(i)][std::size_t(j)] += h[std::size_t(i)];
+        }
+        const double hn = normalise(next, n);
+        H[std::size_t(j) + 1][std::size_t(j)] = hn;
+        // Givens rotations: the least-squares residual |beta e1 - H y| is |e[j + 1]|.
+        for (int i = 0; i < j; ++i) {
+          const double a = H[std::size_t(i)][std::size_t(j)], b = H[std::size_t(i) + 1][std::size_t(j)];
+          H[std::size_t(i)][std::size_t(j)] = cs[std::size_t(i)] * a + sn[std::size_t(i)] * b;
+          H[std::size_t(i) + 1][std::size_t(j)] = -sn[std::size_t(i)] * a + cs[std::size_t(i)] * b;
+        }
+        const double a = H[std::size_t(j)][std::size_t(j)], b = H[std::size_t(j) + 1][std::size_t(j)];
+        const double r = std::hypot(a, b);
+        cs[std::size_t(j)] = r > 0 ? a / r : 1.0;
+        sn[std::size_t(j)] = r > 0 ? b / r : 0.0;
+        H[std::size_t(j)][std::size_t(j)] = r;
+        H[std::size_t(j) + 1][std::size_t(j)] = 0;
+        e[std::size_t(j) + 1] = -sn[std::size_t(j)] * e[std::size_t(j)];
+        e[std::size_t(j)] = cs[std::size_t(j)] * e[std::size_t(j)];
+        used = j + 1;
+        if (std::fabs(e[std::size_t(j) + 1]) <= goal || !(hn > 0)) break;
+      }
+      // y from the triangular system; delta += V y.
+      std::vector<double> y(std::size_t(used), 0.0);
+      for (int i = used - 1; i >= 0; --i) {
+        double s = e[std::size_t(i)];
+        for (int k = i + 1; k < used; ++k) s -= H[std::size_t(i)][std::size_t(k)] * y[std::size_t(k)];
+        y[std::size_t(i)] = H[std::size_t(i)][std::size_t(i)] != 0 ? s / H[std::size_t(i)][std::size_t(i)] : 0.0;
+      }
+      {
+        const auto d = ptrs(step_);
+        std::vector<std::vector<Real*>> bs;
+        for (int j = 0; j < used; ++j) bs.push_back(ptrs(basis_[std::size_t(j)]));
+        for (int c = 0; c < k_; ++c) {
+          Real* dc = d[std::size_t(c)];
+#pragma omp parallel for schedule(static)
+          for (long long i = 0; i < nn; ++i) {
+            double x = double(dc[i]);
+            for (int j = 0; j < used; ++j) x += y[std::size_t(j)] * double(bs[std::size_t(j)][std::size_t(c)][i]);
+            dc[i] = Real(x);
+          }
+        }
+      }
+      const double res = std::fabs(e[std::size_t(used)]);
+      if (res <= goal || cycle + 1 == max_cycles) break;
+      // Restart: the residual -F - J delta is V_{used+1} (e rotated back); rebuild it as the new
+      // first basis vector from the Arnoldi relation (no extra evaluation).
+      std::vector<double> coef(std::size_t(used) + 1, 0.0);
+      coef[std::size_t(used)] = e[std::size_t(used)];
+      for (int i = used - 1; i >= 0; --i) {
+        // Undo rotation i on (coef_i, coef_i+1).
+        const double c1 = coef[std::size_t(i)], c2 = coef[std::size_t(i) + 1];
+        coef[std::size_t(i)] = cs[std::size_t(i)] * c1 - sn[std::size_t(i)] * c2;
+        coef[std::size_t(i) + 1] = sn[std::size_t(i)] * c1 + cs[std::size_t(i)] * c2;
+      }
+      const Fields& scratch = basis_[std::size_t(m_)];
+      {
+        std::vector<std::vector<Real*>> bs;
+        for (int j = 0; j <= used; ++j) bs.push_back(ptrs(basis_[std::size_t(j)]));
+        const auto sp = ptrs(scratch);
+        for (int c = 0; c < k_; ++c) {
+          Real* sc = sp[std::size_t(c)];
+#pragma omp parallel for schedule(static)
+          for (long long i = 0; i < nn; ++i) {
+            double x = 0;
+            for (int j = 0; j <= used; ++j) x += coef[std::size_t(j)] * double(bs[std::size_t(j)][std::size_t(c)][i]);
+            sc[i] = Real(x);
+          }
+        }
+      }
+      for (int c = 0; c < k_; ++c) {
+        const Real* src = store_.data(scratch[std::size_t(c)]);
+        std::copy(src, src + n, store_.data(basis_[0][std::size_t(c)]));
+      }
+      beta = normalise(basis_[0], n);
+      if (!(beta > goal)) break;
+    }
+    // Back to unweighted variables.
+    const auto d = ptrs(step_);
+    for (int c = 0; c < k_; ++c) {
+      Real* dc = d[std::size_t(c)];
+      const double inv = 1.0 / w[std::size_t(c)];
+#pragma omp parallel for schedule(static)
+      for (long long i = 0; i < nn; ++i) dc[i] = Real(double(dc[i]) * inv);
+    }
+    // The probes left z elsewhere: back to z0 for the line search (it sets z itself).
+    copy_from(z0_, z);
+  }
+
+  FieldStore<Real>& store_;
+  int k_, m_;
+  FixedPointProblem<Real> problem_;
+  std::vector<Fields> basis_;
+  Fields z0_, g0_, step_, best_;
+  double prev_norm_ = -1, eta_prev_ = eta_first;
+  SolverCounts counts_;
+};
+
+}  // namespace
+
+template <class Real>
+std::unique_ptr<FixedPointSolver<Real>> make_newton(const SolverSettings& s, FieldStore<Real>& store,
+                                                    int components) {
+  return std::make_unique<NewtonKrylov<Real>>(store, components, s.krylov_dim);
+}
+
+template std::unique_ptr<FixedPointSolver<float>> make_newton(const SolverSettings&, FieldStore<float>&, int);
+template std::unique_ptr<FixedPointSolver<double>> make_newton(const SolverSettings&, FieldStore<double>&, int);
+
+}  // namespace impsph
