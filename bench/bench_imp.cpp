@@ -1,4 +1,4 @@
-// The IMP driver on the 2D normal impact (METHOD.md section 3): inner fixed-point iterations per
+// The IMP driver on the 2D normal impact (docs/method.md, section 6): inner fixed-point iterations per
 // second (the headline number: each is one mid state, one fused sweep, the residual and the
 // relaxation) and whole steps per second for every scheme.
 //
@@ -63,7 +63,7 @@ void run_steps(benchmark::State& state, ImpactRun<Real>& run, long& iters, long&
 }
 
 // Exactly k iterations per step: the tolerances cannot be met, and relaxation with alpha 0.5 at
-// CFL 1 keeps the iterates bounded (|beta| ~ 0.6, METHOD.md section 2).
+// CFL 1 keeps the iterates bounded (|beta| ~ 0.6, docs/method.md, section 3).
 template <class Real>
 void imp_iterations(benchmark::State& state, int nx, int k, int threads) {
   set_threads(threads);

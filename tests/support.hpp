@@ -1,6 +1,6 @@
 #pragma once
 // Shared helpers for the kernel tests: configurations and an independent brute-force reference
-// of the operators (O(N^2), long double, formulas written from METHOD.md, not from the library).
+// of the operators (O(N^2), long double, formulas written from docs/method.md, not from the library).
 #include <array>
 #include <cmath>
 #include <cstddef>

@@ -59,7 +59,7 @@ class Result:
 
 RELAXATION_RULE = """\
 IMP relaxation rule (fixed relaxation): the fixed-point map's Jacobian has a nearly imaginary
-spectrum of radius beta ~ 1.2 CFL (METHOD.md, "Convergence theory"). For such a spectrum
+spectrum of radius beta ~ 1.2 CFL (docs/method.md, section 3). For such a spectrum
 alpha = beta^2 / (1 + beta^2) is the optimal fixed relaxation factor, contracting the error by
 beta / sqrt(1 + beta^2) ~ 1 - 1/(2 beta^2) per iteration. The iteration cap, 1600 (CFL / 10)^2 and
 at least 50, gives every CFL the same contraction per step as the paper's setting at CFL 10
