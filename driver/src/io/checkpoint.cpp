@@ -1,8 +1,11 @@
 #include "io/checkpoint.hpp"
 
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
 #include <cerrno>
-#include <fstream>
-#include <sstream>
+#include <new>
 
 namespace impsph {
 
@@ -91,12 +94,53 @@ CheckpointReader::CheckpointReader(const std::string& bytes, const std::string& 
   }
 }
 
+// Reads only a regular file (a FIFO would block, a device never end), and only as many bytes as
+// its header announces, after checking that the file has that size.
 CheckpointReader CheckpointReader::from_file(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  if (!f) throw CheckpointError("checkpoint " + path + ": cannot open (" + std::strerror(errno) + ")");
-  std::ostringstream s;
-  s << f.rdbuf();
-  return CheckpointReader(s.str(), path);
+  const auto fail = [&](const std::string& what) -> void { throw CheckpointError("checkpoint " + path + ": " + what); };
+  const int fd = ::open(path.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC);
+  if (fd < 0) fail(std::string("cannot open (") + std::strerror(errno) + ")");
+  struct Closer {
+    int fd;
+    ~Closer() { ::close(fd); }
+  } closer{fd};
+  struct stat st {};
+  if (::fstat(fd, &st) != 0) fail(std::string("cannot stat (") + std::strerror(errno) + ")");
+  if (!S_ISREG(st.st_mode))
+    fail(std::string("not a regular file (") +
+         (S_ISDIR(st.st_mode) ? "a directory" : S_ISFIFO(st.st_mode) ? "a FIFO" : S_ISCHR(st.st_mode) || S_ISBLK(st.st_mode) ? "a device" : "not a file") +
+         "); a checkpoint is a file written by --checkpoint-every");
+  const std::uint64_t size = std::uint64_t(st.st_size);
+  const auto read_at = [&](std::string& buf, std::uint64_t at) {
+    std::size_t done = 0;
+    while (done < buf.size()) {
+      const ssize_t r = ::pread(fd, buf.data() + done, buf.size() - done, off_t(at + done));
+      if (r < 0 && errno == EINTR) continue;
+      if (r < 0) fail(std::string("cannot read (") + std::strerror(errno) + ")");
+      if (r == 0) fail("truncated while it was read (the file shrank)");
+      done += std::size_t(r);
+    }
+  };
+  if (size < header_bytes + checksum_bytes) fail("too short to be a checkpoint (" + std::to_string(size) + " bytes)");
+  std::string head(header_bytes, '\0');
+  read_at(head, 0);
+  if (std::memcmp(head.data(), magic, sizeof magic) != 0) fail("not an impsph checkpoint (bad magic)");
+  const auto version = get<std::uint32_t>(head, 8);
+  if (version != checkpoint_version)
+    fail("format version " + std::to_string(version) + " is not supported (this impsph reads version " +
+         std::to_string(checkpoint_version) + ")");
+  const auto payload = get<std::uint64_t>(head, 24);
+  if (payload != size - header_bytes - checksum_bytes)
+    fail("truncated or padded: the header announces " + std::to_string(payload) + " payload bytes, the file has " +
+         std::to_string(size - header_bytes - checksum_bytes));
+  std::string bytes;
+  try {
+    bytes.resize(std::size_t(size));
+  } catch (const std::bad_alloc&) {
+    fail("too large to read into memory (" + std::to_string(size) + " bytes)");
+  }
+  read_at(bytes, 0);
+  return CheckpointReader(bytes, path);
 }
 
 const std::string& CheckpointReader::blob(const std::string& name) const {

@@ -21,7 +21,8 @@ struct CheckpointError : std::invalid_argument {
   using std::invalid_argument::invalid_argument;
 };
 
-inline constexpr std::uint32_t checkpoint_version = 2;
+// 3: the tables are recorded by length and checksum (they are appended to their files).
+inline constexpr std::uint32_t checkpoint_version = 3;
 
 class CheckpointWriter {
  public:
@@ -44,7 +45,9 @@ class CheckpointReader {
  public:
   // Parses and verifies the bytes; source names the file in messages.
   CheckpointReader(const std::string& bytes, const std::string& source);
+  // Reads a regular file, no more bytes than its header announces (checked against its size).
   static CheckpointReader from_file(const std::string& path);
+  const std::string& source() const { return source_; }
 
   std::uint32_t real_bytes() const { return real_bytes_; }
   std::uint32_t dim() const { return dim_; }

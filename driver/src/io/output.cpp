@@ -1,5 +1,6 @@
 #include "io/output.hpp"
 
+#include <algorithm>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
@@ -7,6 +8,8 @@
 #include <stdexcept>
 
 #include <fmt/format.h>
+#include <fcntl.h>
+#include <sys/file.h>
 #include <unistd.h>
 
 namespace impsph {
@@ -42,6 +45,266 @@ void prepare_output_dir(const fs::path& dir) {
   // Writability is what matters, whatever the permission bits say (root, ACLs, read-only mounts).
   write_file_atomic(dir / ".impsph-write-test", "");
   fs::remove(dir / ".impsph-write-test", ec);
+}
+
+DirectoryLock::DirectoryLock(const fs::path& dir) {
+  const fs::path path = dir / lock_file_name;
+  fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  if (fd_ < 0) throw std::runtime_error(fmt::format("cannot create {}: {}", path.string(), std::strerror(errno)));
+  if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+    const int e = errno;
+    char buf[32] = {};
+    const ssize_t got = ::pread(fd_, buf, sizeof buf - 1, 0);
+    ::close(fd_);
+    fd_ = -1;
+    if (e != EWOULDBLOCK) throw std::runtime_error(fmt::format("cannot lock {}: {}", path.string(), std::strerror(e)));
+    std::string pid = got > 0 ? std::string(buf, std::size_t(got)) : "";
+    while (!pid.empty() && (pid.back() == '\n' || pid.back() == ' ')) pid.pop_back();
+    throw OutputInUse(fmt::format("output directory {} is in use by another impsph run{}, which holds the lock {}",
+                                  dir.string(), pid.empty() ? "" : ", pid " + pid, path.string()));
+  }
+  const std::string pid = std::to_string(::getpid()) + "\n";
+  if (::ftruncate(fd_, 0) != 0 || ::pwrite(fd_, pid.data(), pid.size(), 0) != ssize_t(pid.size())) {
+    const int e = errno;
+    ::close(fd_);
+    fd_ = -1;
+    throw std::runtime_error(fmt::format("cannot write {}: {}", path.string(), std::strerror(e)));
+  }
+}
+
+DirectoryLock::~DirectoryLock() {
+  if (fd_ >= 0) ::close(fd_);  // releases the lock
+}
+
+namespace {
+
+// The number in NAME_NNNNNN.EXT, or -1.
+long numbered(const std::string& name, const std::string& prefix, const std::string& ext) {
+  if (name.size() <= prefix.size() + ext.size() || name.compare(0, prefix.size(), prefix) != 0 ||
+      name.compare(name.size() - ext.size(), ext.size(), ext) != 0)
+    return -1;
+  const std::string digits = name.substr(prefix.size(), name.size() - prefix.size() - ext.size());
+  if (digits.size() > 15 || digits.find_first_not_of("0123456789") != std::string::npos) return -1;
+  return std::stol(digits);
+}
+
+bool is_temporary(const std::string& name) {
+  const auto at = name.rfind(".tmp");
+  return at != std::string::npos && at + 4 < name.size() &&
+         name.find_first_not_of("0123456789", at + 4) == std::string::npos;
+}
+
+std::vector<std::string> names_in(const fs::path& dir) {
+  std::vector<std::string> out;
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec)) return out;
+  for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) out.push_back(it->path().filename().string());
+  return out;
+}
+
+void remove_file(const fs::path& p) {
+  std::error_code ec;
+  fs::remove(p, ec);
+  if (ec) throw std::runtime_error(fmt::format("cannot remove {}: {}", p.string(), ec.message()));
+}
+
+}  // namespace
+
+std::string checkpoint_name(long step) { return fmt::format("checkpoint_{:06d}.impsph", step); }
+long checkpoint_step(const std::string& name) { return numbered(name, "checkpoint_", ".impsph"); }
+std::string snapshot_name(long step) { return fmt::format("particles_{:06d}.vtp", step); }
+long snapshot_step(const std::string& name) { return numbered(name, "particles_", ".vtp"); }
+
+std::vector<fs::path> run_files(const fs::path& dir) {
+  std::vector<fs::path> out;
+  for (const auto& n : names_in(dir))
+    if (n == "summary.json" || n == "energy.csv" || n == "solver.csv" || n == "residuals.csv" || n == "particles.pvd" ||
+        checkpoint_step(n) >= 0)
+      out.push_back(dir / n);
+  for (const auto& n : names_in(dir / "vtk"))
+    if (snapshot_step(n) >= 0) out.push_back(dir / "vtk" / n);
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+void remove_run_files(const fs::path& dir) {
+  for (const auto& p : run_files(dir)) remove_file(p);
+  std::error_code ec;
+  if (fs::is_directory(dir / "vtk", ec) && fs::is_empty(dir / "vtk", ec)) fs::remove(dir / "vtk", ec);
+}
+
+std::size_t remove_stale_temporaries(const fs::path& dir) {
+  std::size_t n = 0;
+  for (const fs::path& d : {dir, dir / "vtk"})
+    for (const auto& name : names_in(d))
+      if (is_temporary(name)) {
+        remove_file(d / name);
+        ++n;
+      }
+  return n;
+}
+
+void prune_checkpoints(const fs::path& dir, long step, long keep) {
+  if (keep <= 0) return;
+  std::vector<long> steps;
+  for (const auto& n : names_in(dir)) {
+    const long s = checkpoint_step(n);
+    if (s >= 0 && s <= step) steps.push_back(s);
+  }
+  std::sort(steps.begin(), steps.end(), std::greater<long>());
+  for (std::size_t k = std::size_t(keep); k < steps.size(); ++k) remove_file(dir / checkpoint_name(steps[k]));
+}
+
+void remove_files_after(const fs::path& dir, long step) {
+  for (const auto& n : names_in(dir))
+    if (checkpoint_step(n) > step) remove_file(dir / n);
+  for (const auto& n : names_in(dir / "vtk"))
+    if (snapshot_step(n) > step) remove_file(dir / "vtk" / n);
+}
+
+std::uint64_t fnv1a(const char* data, std::size_t n, std::uint64_t h) {
+  for (std::size_t i = 0; i < n; ++i) {
+    h ^= static_cast<unsigned char>(data[i]);
+    h *= 1099511628211ull;
+  }
+  return h;
+}
+
+namespace {
+
+struct Fd {
+  int fd = -1;
+  ~Fd() {
+    if (fd >= 0) ::close(fd);
+  }
+};
+
+bool write_all(int fd, const std::string& s, std::uint64_t at) {
+  std::size_t done = 0;
+  while (done < s.size()) {
+    const ssize_t w = ::pwrite(fd, s.data() + done, s.size() - done, off_t(at + done));
+    if (w < 0 && errno == EINTR) continue;
+    if (w <= 0) return false;
+    done += std::size_t(w);
+  }
+  return true;
+}
+
+}  // namespace
+
+AppendedFile::AppendedFile(std::string header, std::string footer)
+    : header_(std::move(header)), footer_(std::move(footer)) {
+  hash_ = fnv1a(header_.data(), header_.size());
+  length_ = header_.size();
+  pending_ = header_;
+  commit();
+}
+
+void AppendedFile::add(const std::string& text) {
+  pending_ += text;
+  length_ += text.size();
+  hash_ = fnv1a(text.data(), text.size(), hash_);
+}
+
+void AppendedFile::commit() {
+  commit_length_ = length_;
+  commit_hash_ = hash_;
+}
+
+void AppendedFile::rollback() {
+  // Only rows still buffered can be dropped; flush() runs at step ends, after commit().
+  const std::uint64_t drop = length_ - commit_length_;
+  if (drop > pending_.size()) throw std::logic_error("AppendedFile: rolling back rows already written");
+  pending_.resize(pending_.size() - std::size_t(drop));
+  length_ = commit_length_;
+  hash_ = commit_hash_;
+}
+
+void AppendedFile::create(const fs::path& path) {
+  if (written_ != 0) throw std::logic_error("AppendedFile::create of a file already written");
+  path_ = path;
+  {
+    Fd f;
+    f.fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+    if (f.fd < 0) throw std::runtime_error(fmt::format("cannot write {}: {}", path.string(), std::strerror(errno)));
+  }
+  flush(false);  // everything so far (the header and any rows) is still buffered
+}
+
+namespace {
+
+// The first length bytes of source, if it has them and they hash to checksum; "" otherwise
+// (a valid prefix always holds at least the header).
+std::string matching_prefix(const fs::path& source, std::uint64_t length, std::uint64_t checksum, bool* readable) {
+  std::ifstream in(source, std::ios::binary);
+  *readable = bool(in);
+  std::string prefix;
+  if (!in) return prefix;
+  std::error_code ec;
+  const auto size = fs::file_size(source, ec);
+  if (ec || size < length) return std::string();
+  prefix.resize(std::size_t(length));
+  in.read(prefix.data(), std::streamsize(length));
+  if (std::uint64_t(in.gcount()) != length || fnv1a(prefix.data(), prefix.size()) != checksum) return std::string();
+  return prefix;
+}
+
+}  // namespace
+
+void AppendedFile::verify(const fs::path& source, std::uint64_t length, std::uint64_t checksum) const {
+  bool readable = false;
+  const std::string prefix = matching_prefix(source, length, checksum, &readable);
+  if (prefix.empty() || prefix.compare(0, header_.size(), header_) != 0)
+    throw std::invalid_argument(fmt::format(
+        "{} {} the {} bytes the checkpoint recorded of it (a restart continues the checkpointed run's files: "
+        "restart from the run's own directory, or keep the files beside the checkpoint)",
+        source.string(), readable ? "does not begin with" : "cannot be read: it should hold", length));
+}
+
+void AppendedFile::resume(const fs::path& path, const fs::path& source, std::uint64_t length, std::uint64_t checksum) {
+  verify(source, length, checksum);
+  bool readable = false;
+  const std::string prefix = matching_prefix(source, length, checksum, &readable);
+  path_ = path;
+  std::error_code ec;
+  const bool same = fs::exists(path, ec) && fs::equivalent(path, source, ec);
+  Fd f;
+  f.fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_CLOEXEC, 0644);
+  if (f.fd < 0) throw std::runtime_error(fmt::format("cannot write {}: {}", path.string(), std::strerror(errno)));
+  if ((!same && !write_all(f.fd, prefix, 0)) || !write_all(f.fd, footer_, length) ||
+      ::ftruncate(f.fd, off_t(length + footer_.size())) != 0)
+    throw std::runtime_error(fmt::format("cannot write {}: {}", path.string(), std::strerror(errno)));
+  length_ = written_ = length;
+  hash_ = checksum;
+  pending_.clear();
+  commit();
+}
+
+void AppendedFile::flush(bool sync) {
+  if (path_.empty()) throw std::logic_error("AppendedFile::flush before create or resume");
+  if (pending_.empty() && !sync) return;
+  Fd f;
+  f.fd = ::open(path_.c_str(), O_WRONLY | O_CLOEXEC);
+  if (f.fd < 0) throw std::runtime_error(fmt::format("cannot write {}: {}", path_.string(), std::strerror(errno)));
+  const std::string tail = pending_ + footer_;
+  bool ok = write_all(f.fd, tail, written_) && ::ftruncate(f.fd, off_t(written_ + tail.size())) == 0;
+  if (ok && sync) ok = ::fsync(f.fd) == 0;
+  if (!ok) {
+    const int e = errno;
+    // Leave the file as it was: no half row (a full disk), the footer back in place.
+    if (::ftruncate(f.fd, off_t(written_)) == 0) write_all(f.fd, footer_, written_);
+    throw std::runtime_error(fmt::format("cannot write {}: {}", path_.string(), std::strerror(e)));
+  }
+  written_ += pending_.size();
+  pending_.clear();
+}
+
+std::string AppendedFile::read_content() const {
+  std::ifstream in(path_, std::ios::binary);
+  std::string s(std::size_t(written_), '\0');
+  in.read(s.data(), std::streamsize(written_));
+  s.resize(std::size_t(in.gcount()));
+  return s + pending_;
 }
 
 namespace {
@@ -115,12 +378,16 @@ std::string vtp_document(const VtkSnapshot& s) {
   return doc;
 }
 
+std::string pvd_header() { return "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\">\n  <Collection>\n"; }
+std::string pvd_entry(const PvdEntry& e) {
+  return fmt::format("    <DataSet timestep=\"{:.17g}\" part=\"0\" file=\"{}\"/>\n", e.time, e.file);
+}
+std::string pvd_footer() { return "  </Collection>\n</VTKFile>\n"; }
+
 std::string pvd_document(const std::vector<PvdEntry>& entries) {
-  std::string doc = "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\">\n  <Collection>\n";
-  for (const auto& e : entries)
-    doc += fmt::format("    <DataSet timestep=\"{:.17g}\" part=\"0\" file=\"{}\"/>\n", e.time, e.file);
-  doc += "  </Collection>\n</VTKFile>\n";
-  return doc;
+  std::string doc = pvd_header();
+  for (const auto& e : entries) doc += pvd_entry(e);
+  return doc + pvd_footer();
 }
 
 }  // namespace impsph

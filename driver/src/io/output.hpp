@@ -1,6 +1,8 @@
 #pragma once
-// Files a run writes. Every file is written whole to a temporary name and renamed into place,
-// so a reader (or a crash, or a full disk) never leaves a half-written file behind.
+// Files a run writes. Summary, checkpoints and snapshots are written whole to a temporary name
+// and renamed into place, so a reader (or a crash, or a full disk) never sees a half-written one;
+// the tables and particles.pvd grow by appending (AppendedFile). The output directory is locked
+// for a run (DirectoryLock).
 #include <cstdint>
 #include <filesystem>
 #include <stdexcept>
@@ -17,28 +19,86 @@ void write_file_atomic(const std::filesystem::path& path, const std::string& con
 // Creates the directory if needed and checks that it is writable; throws std::runtime_error.
 void prepare_output_dir(const std::filesystem::path& dir);
 
-// A CSV table kept in memory and saved whole.
-class CsvTable {
+// Raised when another impsph run holds the output directory (exit 2).
+struct OutputInUse : std::invalid_argument {
+  using std::invalid_argument::invalid_argument;
+};
+
+// An exclusive lock on a run's output directory for the run's life: flock(2) on
+// DIR/.impsph.lock, which records the holder's pid. The lock goes with the process (also on
+// kill -9); the file stays. Throws OutputInUse naming the other process when it is held.
+class DirectoryLock {
  public:
-  explicit CsvTable(std::string header) : text_(std::move(header) + "\n") {}
-  void add_row(const std::string& row) {
-    text_ += row;
-    text_ += '\n';
-  }
-  void save(const std::filesystem::path& path) const { write_file_atomic(path, text_); }
-  const std::string& text() const { return text_; }
-  // A table saved before (e.g. in a checkpoint); throws std::invalid_argument unless it starts
-  // with the expected header line.
-  static CsvTable from_text(const std::string& text, const std::string& header) {
-    if (text.compare(0, header.size() + 1, header + "\n") != 0)
-      throw std::invalid_argument("a saved table does not start with the header " + header);
-    CsvTable t(header);
-    t.text_ = text;
-    return t;
-  }
+  explicit DirectoryLock(const std::filesystem::path& dir);
+  ~DirectoryLock();
+  DirectoryLock(const DirectoryLock&) = delete;
+  DirectoryLock& operator=(const DirectoryLock&) = delete;
 
  private:
-  std::string text_;
+  int fd_ = -1;
+};
+inline constexpr const char* lock_file_name = ".impsph.lock";
+
+// The checkpoint file of a step, and the step of a checkpoint file name (-1: not one).
+std::string checkpoint_name(long step);
+long checkpoint_step(const std::string& file_name);
+// The VTK snapshot of a step (in vtk/), and the step of a snapshot name (-1: not one).
+std::string snapshot_name(long step);
+long snapshot_step(const std::string& file_name);
+
+// The files a run leaves in dir (summary.json, the tables, particles.pvd, vtk/ snapshots,
+// checkpoints); nothing else the directory holds.
+std::vector<std::filesystem::path> run_files(const std::filesystem::path& dir);
+// Removes them (and vtk/ if that leaves it empty); throws std::runtime_error.
+void remove_run_files(const std::filesystem::path& dir);
+// Removes the temporaries (NAME.tmpPID) a killed run left in dir and dir/vtk; returns how many.
+std::size_t remove_stale_temporaries(const std::filesystem::path& dir);
+// Keeps the `keep` newest checkpoints of dir at or before step (keep 0: all) and removes the
+// older ones.
+void prune_checkpoints(const std::filesystem::path& dir, long step, long keep);
+// Removes the checkpoints and snapshots of the steps after step (a restart into its own
+// directory continues from step: what came after it belongs to the abandoned continuation).
+void remove_files_after(const std::filesystem::path& dir, long step);
+
+// FNV-1a, 64 bits, continued from h.
+std::uint64_t fnv1a(const char* data, std::size_t n, std::uint64_t h = 1469598103934665603ull);
+
+// A file that grows by appending: a header, rows, and an optional fixed footer that stays last
+// (particles.pvd's closing tags). Rows are buffered and written by flush(), so the cost of a
+// step's output does not depend on how long the run is. It keeps its length and a running
+// checksum, which a checkpoint saves instead of the content; resume() finds that prefix again.
+class AppendedFile {
+ public:
+  explicit AppendedFile(std::string header, std::string footer = "");
+  void add(const std::string& text);
+  // Rows added since the last commit() can be dropped again (a step that was rolled back).
+  void commit();
+  void rollback();
+  // The content (header and rows, without the footer) so far, and its FNV-1a checksum.
+  std::uint64_t length() const { return length_; }
+  std::uint64_t checksum() const { return hash_; }
+  // Starts path afresh with the content so far.
+  void create(const std::filesystem::path& path);
+  // Continues the file whose first `length` bytes hash to `checksum`: they are taken from
+  // source (the checkpointed run's file; path itself, truncated, when it is the same) and the
+  // file at path continues after them. Throws std::invalid_argument when source does not hold
+  // that prefix.
+  void resume(const std::filesystem::path& path, const std::filesystem::path& source, std::uint64_t length,
+              std::uint64_t checksum);
+  // resume()'s check alone: throws std::invalid_argument unless source holds that prefix.
+  void verify(const std::filesystem::path& source, std::uint64_t length, std::uint64_t checksum) const;
+  // Writes the buffered rows (and the footer after them); sync: fsync too. Throws
+  // std::runtime_error and leaves the file as it was.
+  void flush(bool sync);
+  bool is_open() const { return !path_.empty(); }
+  // The content as written so far (reads the file; for tests and restarts).
+  std::string read_content() const;
+
+ private:
+  std::string header_, footer_, pending_;
+  std::filesystem::path path_;
+  std::uint64_t length_ = 0, hash_ = 0, written_ = 0;  // written_: content bytes in the file
+  std::uint64_t commit_length_ = 0, commit_hash_ = 0;
 };
 
 // A particle snapshot for VTK: positions and fields, already in output order.
@@ -60,5 +120,9 @@ struct PvdEntry {
   std::string file;
 };
 std::string pvd_document(const std::vector<PvdEntry>& entries);
+// Its parts, for appending: the opening, one entry's line, the closing.
+std::string pvd_header();
+std::string pvd_entry(const PvdEntry& e);
+std::string pvd_footer();
 
 }  // namespace impsph

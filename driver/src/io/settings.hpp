@@ -13,6 +13,8 @@ struct OutputSettings {
   bool log_residuals = false;
   long vtk_every = 0;
   long checkpoint_every = 0;
+  long keep_checkpoints = 3;  // the newest K checkpoints are kept (0: all)
+  bool overwrite = false;     // replace another run's files in --out
   bool quiet = false;
   double progress_interval = 2.0;  // seconds between progress lines and file updates
 };
@@ -28,6 +30,12 @@ inline const options::Table<OutputSettings>& output_options() {
                     .restartable());
     t.push_back(options::number("checkpoint-every", &S::checkpoint_every, "checkpoint every N steps (0: none)")
                     .require<long long>([](long long v) { return v >= 0; }, "be >= 0")
+                    .restartable());
+    t.push_back(options::number("keep-checkpoints", &S::keep_checkpoints, "keep the newest K checkpoints (0: all)")
+                    .require<long long>([](long long v) { return v >= 0; }, "be >= 0")
+                    .restartable());
+    t.push_back(options::flag("overwrite", &S::overwrite,
+                              "replace the files of another run in --out (otherwise such a directory is refused)")
                     .restartable());
     t.push_back(options::flag("quiet", &S::quiet, "no progress lines").restartable());
     t.push_back(options::number("progress-interval", &S::progress_interval,

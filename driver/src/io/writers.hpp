@@ -8,13 +8,13 @@
 //
 // Everything a restart must continue with is a Persistent part: the run loop's clock, ledger,
 // statistics and carried particle fields, and each writer's own state.
+#include <array>
 #include <cstdint>
 #include <filesystem>
 #include <string>
 #include <vector>
 
 #include <fmt/format.h>
-#include <nlohmann/json.hpp>
 
 #include "io/checkpoint.hpp"
 #include "io/output.hpp"
@@ -36,18 +36,40 @@ inline constexpr const char* solver_header =
     "step,iters,sweeps,residual,residual_max,residual_power,converged,relax_factor,sorts,restarts,backtracks,dt,rejected";
 inline constexpr const char* residual_header = "step,iter,residual";
 
-// A table of the run, kept in memory, saved whole, checkpointed under its file name.
+// A table of the run, appended to its file (buffered until flush()). A checkpoint records its
+// length and checksum; a restart finds that prefix in the checkpointed run's file and continues
+// after it, so the continued table equals the uninterrupted run's byte for byte.
 class Table : public Persistent {
  public:
-  Table(std::string file, const char* header) : file_(std::move(file)), header_(header), csv_(header) {}
-  void add_row(const std::string& row) { csv_.add_row(row); }
-  void write(const fs::path& dir) const { csv_.save(dir / file_); }
-  void save(CheckpointWriter& w) const override { w.add_text(file_, csv_.text()); }
-  void restore(const CheckpointReader& r) override { csv_ = CsvTable::from_text(r.blob(file_), header_); }
+  Table(std::string file, const char* header) : file_(std::move(file)), rows_(std::string(header) + "\n") {}
+  void add_row(const std::string& row) { rows_.add(row + "\n"); }
+  const std::string& file() const { return file_; }
+  // A fresh run: the file in dir starts with what the table holds so far.
+  void create(const fs::path& dir) { rows_.create(dir / file_); }
+  // A restart: continue the file in dir from the checkpointed run's file in source_dir.
+  void resume(const fs::path& dir, const fs::path& source_dir) {
+    rows_.resume(dir / file_, source_dir / file_, saved_[0], saved_[1]);
+  }
+  void verify_resumable(const fs::path& source_dir) const { rows_.verify(source_dir / file_, saved_[0], saved_[1]); }
+  void flush(bool sync) {
+    if (rows_.is_open()) rows_.flush(sync);
+  }
+  // Rows of a step that did not complete are dropped (see AppendedFile::commit).
+  void commit() { rows_.commit(); }
+  void rollback() { rows_.rollback(); }
+  void save(CheckpointWriter& w) const override {
+    const std::array<std::uint64_t, 2> v{rows_.length(), rows_.checksum()};
+    w.add_array("table." + file_, v.data(), v.size());
+  }
+  void restore(const CheckpointReader& r) override {
+    const auto v = r.array<std::uint64_t>("table." + file_, 2);
+    saved_ = {v[0], v[1]};
+  }
 
  private:
-  std::string file_, header_;
-  CsvTable csv_;
+  std::string file_;
+  AppendedFile rows_;
+  std::array<std::uint64_t, 2> saved_{};
 };
 
 template <class Real, int Dim>
@@ -92,19 +114,55 @@ class ResidualLog final : public Table, public RunObserver<Real, Dim> {
   void on_iteration(long step, int it, double r) override {
     if (enabled_) add_row(fmt::format("{},{},{:.9e}", step, it, r));
   }
+  // The rows of a completed step (rejected attempts included) are kept; an interrupted one's
+  // are dropped with rollback().
+  void on_step(const RunLoop<Real, Dim>&, const StepReport&, double) override { commit(); }
   bool enabled() const { return enabled_; }
 
  private:
   bool enabled_;
 };
 
-// VTK snapshots every `every` steps and at the end of the run, listed in particles.pvd.
+// VTK snapshots every `every` steps and at the end of the run, listed in particles.pvd (appended
+// before its closing tags, so a snapshot costs the same late in a run as early).
 template <class Real, int Dim>
 class VtkSeries final : public Persistent, public RunObserver<Real, Dim> {
  public:
-  VtkSeries(fs::path dir, long every) : dir_(std::move(dir)), every_(every) {}
+  VtkSeries(fs::path dir, long every) : dir_(std::move(dir)), every_(every), pvd_(pvd_header(), pvd_footer()) {}
   bool enabled() const { return every_ > 0; }
-  bool empty() const { return pvd_.empty(); }
+  bool empty() const { return last_step_ < 0; }
+
+  // A fresh run: particles.pvd in the output directory.
+  void create() {
+    if (enabled()) pvd_.create(dir_ / "particles.pvd");
+  }
+  // A restart: particles.pvd continued from the checkpointed run's in source_dir; in another
+  // directory the snapshots it lists are linked (or copied) into vtk/ too.
+  void resume(const fs::path& source_dir) {
+    if (!enabled() && saved_[0] == 0) return;
+    if (saved_[0] == 0) {  // the checkpointed run wrote no snapshots
+      pvd_.create(dir_ / "particles.pvd");
+      return;
+    }
+    pvd_.resume(dir_ / "particles.pvd", source_dir / "particles.pvd", saved_[0], saved_[1]);
+    std::error_code ec;
+    if (fs::equivalent(dir_, source_dir, ec)) return;
+    const std::string text = pvd_.read_content();
+    for (std::size_t at = text.find("file=\""); at != std::string::npos; at = text.find("file=\"", at + 1)) {
+      const std::size_t b = at + 6, e = text.find('"', b);
+      const std::string rel = text.substr(b, e - b);
+      if (snapshot_step(fs::path(rel).filename().string()) < 0) continue;
+      const fs::path from = source_dir / rel, to = dir_ / rel;
+      if (fs::exists(to, ec)) continue;
+      fs::create_hard_link(from, to, ec);
+      if (ec) fs::copy_file(from, to, ec);
+      if (ec) throw std::runtime_error(fmt::format("cannot copy {} to {}: {}", from.string(), to.string(), ec.message()));
+    }
+  }
+
+  void verify_resumable(const fs::path& source_dir) const {
+    if (saved_[0] > 0) pvd_.verify(source_dir / "particles.pvd", saved_[0], saved_[1]);
+  }
 
   void on_step(const RunLoop<Real, Dim>& loop, const StepReport&, double) override {
     if (every_ > 0 && loop.clock.step % every_ == 0) write(loop);
@@ -115,27 +173,26 @@ class VtkSeries final : public Persistent, public RunObserver<Real, Dim> {
   }
 
   void write(const RunLoop<Real, Dim>& loop) {
-    const std::string name = fmt::format("particles_{:06d}.vtp", loop.clock.step);
+    const std::string name = snapshot_name(loop.clock.step);
     write_file_atomic(dir_ / "vtk" / name, vtp_document(snapshot(loop)));
-    pvd_.push_back({loop.clock.t, "vtk/" + name});
+    pvd_.add(pvd_entry({loop.clock.t, "vtk/" + name}));
+    pvd_.commit();
+    pvd_.flush(false);
     last_step_ = loop.clock.step;
-    write_file_atomic(dir_ / "particles.pvd", pvd_document(pvd_));
+  }
+  void flush(bool sync) {
+    if (pvd_.is_open()) pvd_.flush(sync);
   }
 
   void save(CheckpointWriter& w) const override {
-    nlohmann::json p = nlohmann::json::array();
-    for (const auto& e : pvd_) p.push_back({e.time, e.file});
-    w.add_text("particles.pvd", nlohmann::json{{"entries", p}, {"last_step", last_step_}}.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace));
+    const std::array<std::uint64_t, 3> v{last_step_ < 0 ? 0 : pvd_.length(), pvd_.checksum(),
+                                         std::uint64_t(last_step_ + 1)};
+    w.add_array("particles.pvd", v.data(), v.size());
   }
   void restore(const CheckpointReader& r) override {
-    try {
-      pvd_.clear();
-      const auto j = nlohmann::json::parse(r.blob("particles.pvd"));
-      for (const auto& e : j.at("entries")) pvd_.push_back({e.at(0).get<double>(), e.at(1).get<std::string>()});
-      last_step_ = j.at("last_step").get<long>();
-    } catch (const nlohmann::json::exception& e) {
-      r.fail(std::string("the VTK series: ") + e.what());
-    }
+    const auto v = r.array<std::uint64_t>("particles.pvd", 3);
+    saved_ = {v[0], v[1]};
+    last_step_ = long(v[2]) - 1;
   }
 
  private:
@@ -170,7 +227,8 @@ class VtkSeries final : public Persistent, public RunObserver<Real, Dim> {
   fs::path dir_;
   long every_;
   long last_step_ = -1;
-  std::vector<PvdEntry> pvd_;
+  AppendedFile pvd_;
+  std::array<std::uint64_t, 2> saved_{};
 };
 
 // The run loop's own state: clock, ledger, statistics, and the carried particle fields by name.
