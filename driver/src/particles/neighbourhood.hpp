@@ -7,9 +7,19 @@
 // bit-identical); later only when a particle moved more than skin/2 since the last sort (or
 // always, for testing). A sort hands its cell order to the particles, which apply it to every
 // field at once.
+//
+// Guard: particles that clump into a few cells make a sweep O(N^2). After every sort the
+// largest cell is compared with the largest of the first sort; more than clump_factor times
+// as many particles (and clump_margin more) stops the step with std::domain_error (the run
+// loop reports it as a divergence, exit 3), naming the cell.
+#include <algorithm>
 #include <array>
 #include <memory>
+#include <stdexcept>
 #include <string>
+#include <vector>
+
+#include <fmt/format.h>
 
 #include "impsph/cell_list.hpp"
 #include "impsph/operators.hpp"
@@ -39,8 +49,14 @@ class Neighbourhood {
     if (!cells_) cells_ = std::make_unique<CellList<Real, Dim>>(options_);
     P.apply(cells_->build(xp, P.size(), P.size()));
     ++sorts_;
+    check_clumping();
     return true;
   }
+
+  static constexpr std::size_t clump_factor = 8, clump_margin = 32;
+  // The most particles one cell held at the first sort, and at the last.
+  std::size_t first_largest_cell() const { return first_largest_; }
+  std::size_t largest_cell() const { return largest_; }
 
   // <grad p> and <div u> of the fields at positions x (which prepare() has seen).
   template <class Kernel>
@@ -70,11 +86,81 @@ class Neighbourhood {
     return P[xs];
   }
 
+  void check_clumping() {
+    std::size_t largest = 0, where = 0;
+    for (std::size_t c = 0; c < cells_->num_cells(); ++c) {
+      const auto [b, e] = cells_->owned_particles(c);
+      if (e - b > largest) {
+        largest = e - b;
+        where = c;
+      }
+    }
+    largest_ = largest;
+    if (first_largest_ == 0) first_largest_ = largest;
+    if (largest > clump_factor * first_largest_ + clump_margin) {
+      const auto g = cells_->grid();
+      std::string at;
+      for (int d = 0; d < Dim; ++d) {
+        at += (d ? ", " : "") + std::to_string(where % g[d]);
+        where /= g[d];
+      }
+      throw std::domain_error(fmt::format(
+          "particles clumped: neighbour cell ({}) holds {} particles, {:.0f} times the {} of the fullest cell at "
+          "the first sort (a sweep would cost O(N^2))",
+          at, largest, double(largest) / double(first_largest_), first_largest_));
+    }
+  }
+
   CellListOptions<Real, Dim> options_;
   Rebuild rebuild_;
+  std::size_t first_largest_ = 0, largest_ = 0;
   std::unique_ptr<CellList<Real, Dim>> cells_;
   bool step_started_ = true;
   long sweeps_ = 0, sorts_ = 0;
 };
+
+// Particles with no other particle within radius (the kernel's support): they would never
+// interact. Returns how many, and the first (in the given order) in *first.
+template <class Real, int Dim>
+std::size_t count_isolated(const std::array<const Real*, Dim>& x, std::size_t n, const CellListOptions<Real, Dim>& options,
+                           std::size_t* first = nullptr) {
+  if (n == 0) return 0;
+  CellList<Real, Dim> cells(options);
+  const std::vector<std::size_t> perm = cells.build(x, n, n);
+  std::array<std::vector<Real>, Dim> xs;
+  for (int d = 0; d < Dim; ++d) {
+    xs[d].resize(n);
+    for (std::size_t i = 0; i < n; ++i) xs[d][i] = x[d][perm[i]];
+  }
+  const double r2max = double(options.radius) * double(options.radius);
+  std::vector<char> alone(n, 1);
+  std::vector<CellRange<Real, Dim>> ranges;
+  for (std::size_t c = 0; c < cells.num_cells(); ++c) {
+    const auto [b, e] = cells.owned_particles(c);
+    if (b == e) continue;
+    cells.candidate_ranges(c, ranges);
+    for (std::size_t i = b; i < e; ++i)
+      for (const auto& r : ranges) {
+        for (std::size_t j = r.begin; j < r.end && alone[i]; ++j) {
+          if (j == i) continue;
+          double r2 = 0;
+          for (int d = 0; d < Dim; ++d) {
+            const double dx = double(xs[d][i]) - double(r.shift[d]) - double(xs[d][j]);
+            r2 += dx * dx;
+          }
+          if (r2 < r2max) alone[i] = 0;
+        }
+        if (!alone[i]) break;
+      }
+  }
+  std::size_t count = 0, first_original = n;
+  for (std::size_t i = 0; i < n; ++i)
+    if (alone[i]) {
+      ++count;
+      first_original = std::min(first_original, perm[i]);
+    }
+  if (first) *first = first_original;
+  return count;
+}
 
 }  // namespace impsph

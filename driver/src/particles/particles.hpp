@@ -10,6 +10,7 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <new>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -18,6 +19,16 @@
 #include "impsph/aligned.hpp"
 
 namespace impsph {
+
+// An allocation that failed, named: what needed the memory and how much (a std::bad_alloc).
+class OutOfMemory : public std::bad_alloc {
+ public:
+  explicit OutOfMemory(std::string what) : what_(std::move(what)) {}
+  const char* what() const noexcept override { return what_.c_str(); }
+
+ private:
+  std::string what_;
+};
 
 struct FieldId {
   int index = -1;
@@ -63,7 +74,13 @@ class Particles final : public FieldStore<Real> {
   FieldId add(const std::string& name, Keep keep) override {
     for (const Field& f : fields_)
       if (f.name == name) throw std::logic_error("particle field '" + name + "' registered twice");
-    fields_.push_back({name, keep, AlignedVector<Real>(n_, Real(0))});
+    try {
+      fields_.push_back({name, keep, AlignedVector<Real>(n_, Real(0))});
+    } catch (const std::bad_alloc&) {
+      throw OutOfMemory("out of memory for the particle field '" + name + "': " + std::to_string(n_) + " values of " +
+                        std::to_string(sizeof(Real)) + " bytes (" + std::to_string(n_ * sizeof(Real) >> 20) +
+                        " MiB), after " + std::to_string(fields_.size()) + " fields");
+    }
     return FieldId{int(fields_.size()) - 1};
   }
   VectorId<Dim> add_vector(const std::string& name, Keep keep) {
