@@ -2,7 +2,14 @@
 // A run put together from its configuration: the scene's particles, the model, the integrator
 // and the run loop over them. The command line, the tests and the benchmarks all build runs here.
 #include <cmath>
+#include <limits>
 #include <memory>
+#include <new>
+#include <stdexcept>
+
+#include <fmt/format.h>
+
+#include "impsph/wendland.hpp"
 
 #include "app/run_config.hpp"
 #include "run/run_loop.hpp"
@@ -11,9 +18,16 @@ namespace impsph {
 
 template <class Real, int Dim>
 struct Assembly {
-  explicit Assembly(const RunConfig& c)
-      : config(c), scene(make_scene(c.scene)), particles(scene.count) {
+  explicit Assembly(const RunConfig& c) try : config(c), scene(make_scene(c.scene)), particles(scene.count) {
     fill_particles();
+    try {
+      const WendlandC2<Real, Dim> kernel{Real(scene.h)};
+    } catch (const std::invalid_argument& e) {
+      throw std::invalid_argument(fmt::format("the scene's smoothing length h = {:.6g} (--hdx {} times dx = {:.6g}) "
+                                              "gives no usable kernel in {}D {} precision: {}",
+                                              scene.h, c.scene.hdx, scene.dx, Dim, sizeof(Real) == 4 ? "float" : "double",
+                                              e.what()));
+    }
     ModelSpec spec;
     spec.eos.settings = c.model;
     spec.eos.c0 = scene.c0;
@@ -33,6 +47,21 @@ struct Assembly {
     t_end = c.run.t_end * scene.length / scene.c0;
     loop = std::make_unique<RunLoop<Real, Dim>>(particles, *model, *integrator,
                                                 StepController(c.run, dt, scene.h / scene.c0));
+  } catch (const OutOfMemory&) {
+    throw;
+  } catch (const std::bad_alloc&) {
+    throw OutOfMemory(fmt::format("out of memory assembling the run (scene {}, --dim {}, --nx {})", c.scene.name,
+                                  c.scene.dim, c.scene.nx));
+  }
+
+  // The steps the settings imply from the present step on: to t_end (at the requested CFL; an
+  // adaptive run takes at least as many), or --steps if fewer. In double: it may not fit a long.
+  double planned_steps() const {
+    const double left = std::max(0.0, t_end - loop->clock.t);
+    double to_end = std::max(1.0, std::ceil(left / dt - 1e-9));
+    if (!(to_end == to_end)) to_end = std::numeric_limits<double>::infinity();
+    if (config.run.max_steps > 0) to_end = std::min(to_end, double(config.run.max_steps - loop->clock.step));
+    return to_end;
   }
 
   // Fixed steps: the number to t_end (the last one shortened to land on it), or max_steps if
@@ -40,10 +69,11 @@ struct Assembly {
   long total_steps() const {
     if (adaptive()) {
       const double left = std::max(0.0, t_end - loop->clock.t) / loop->control.dt();
-      const long estimate = loop->clock.step + long(std::ceil(left - 1e-9));
+      const long estimate = loop->clock.step + long(std::min(1e15, std::ceil(left - 1e-9)));
       return config.run.max_steps > 0 ? std::min(config.run.max_steps, estimate) : estimate;
     }
-    const long to_end = std::max(1L, long(std::ceil(t_end / dt - 1e-9)));
+    const double steps = std::ceil(t_end / dt - 1e-9);  // fits: the plan was checked (max-steps <= 1e15)
+    const long to_end = steps < 1 ? 1L : steps > 1e15 ? long(1e15) : long(steps);
     return config.run.max_steps > 0 ? std::min(config.run.max_steps, to_end) : to_end;
   }
   bool adaptive() const { return config.run.dt_control == DtControl::adaptive; }

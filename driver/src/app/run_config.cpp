@@ -6,6 +6,7 @@
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
+#include <omp.h>
 
 namespace impsph {
 
@@ -22,6 +23,27 @@ options::Table<MachineSettings> machine_options() {
   return t;
 }
 
+options::Table<LimitSettings> limit_options() {
+  using S = LimitSettings;
+  options::Table<S> t;
+  t.push_back(options::number("max-steps", &S::max_steps,
+                              "refuse a run whose settings imply more steps than this (and stop an adaptive run there)")
+                  .require<long long>([](long long v) { return v >= 1 && v <= 1'000'000'000'000'000LL; },
+                                      "be in [1, 1e15]")
+                  .restartable());
+  return t;
+}
+
+bool implicit(const RunConfig& c) { return is_implicit(c.integrator.scheme); }
+bool relaxed(const RunConfig& c) { return implicit(c) && c.solver.solver == "relax"; }
+
+std::string implicit_names() {
+  std::string s;
+  for (const auto& e : schemes())
+    if (e.implicit) s += (s.empty() ? "" : ", ") + std::string(e.name);
+  return s;
+}
+
 }  // namespace
 
 const std::vector<OptionGroup>& option_groups() {
@@ -36,6 +58,7 @@ const std::vector<OptionGroup>& option_groups() {
     g.push_back({"neighbours", "neighbour search", options::bind(neighbour_options(), &R::neighbours)});
     g.push_back({"machine", "numerics and machine", options::bind(machine_options(), &R::machine)});
     g.push_back({"output", "output", options::bind(output_options(), &R::output)});
+    g.push_back({"limits", "bounds on a run's work", options::bind(limit_options(), &R::limits)});
     return g;
   }();
   return groups;
@@ -56,9 +79,54 @@ const options::Row<RunConfig>* find_option(const std::string& name) {
   return nullptr;
 }
 
+int machine_cores() { return std::max(1, omp_get_num_procs()); }
+int thread_cap() { return std::max(64, 4 * machine_cores()); }
+
+const std::vector<Applicability>& option_applicability() {
+  static const std::vector<Applicability> rows = [] {
+    const std::string imp = "the IMP schemes (" + implicit_names() + ")";
+    std::vector<Applicability> t;
+    for (const char* o : {"--positions", "--solver", "--tol", "--tol-max", "--tol-power", "--max-iters"})
+      t.push_back({o, implicit, imp});
+    for (const char* o : {"--relax", "--alpha"}) t.push_back({o, relaxed, imp + " with --solver relax"});
+    for (const char* o : {"--mindec", "--inc"})
+      t.push_back({o, [](const RunConfig& c) { return relaxed(c) && c.solver.relax == Relaxation::automatic; },
+                   imp + " with --solver relax --relax auto"});
+    for (const char* o : {"--anderson-depth", "--anderson-damping"})
+      t.push_back({o, [](const RunConfig& c) { return implicit(c) && c.solver.solver == "anderson"; },
+                   imp + " with --solver anderson"});
+    for (const char* o : {"--dt-min", "--dt-grow-after"})
+      t.push_back({o, [](const RunConfig& c) { return c.run.dt_control == DtControl::adaptive; }, "--dt-control adaptive"});
+    return t;
+  }();
+  return rows;
+}
+
+const std::vector<std::string>& universal_options() {
+  static const std::vector<std::string> names = {
+      "scene", "--dim", "--nx", "--hdx", "--mach", "--cfl", "--t-end", "--steps", "--dt-control", "--eos", "--scheme",
+      "--skin", "--cells-per-radius", "--rebuild", "--precision", "--threads", "--out", "--log-residuals",
+      "--vtk-every", "--checkpoint-every", "--keep-checkpoints", "--overwrite", "--quiet", "--progress-interval",
+      "--max-steps"};
+  return names;
+}
+
+void check_applicable(const RunConfig& c, const std::vector<std::string>& given) {
+  for (const auto& a : option_applicability())
+    if (std::find(given.begin(), given.end(), a.option) != given.end() && !a.applies(c)) {
+      std::string run = "--scheme " + c.integrator.scheme;
+      if (implicit(c)) run += " --solver " + c.solver.solver;
+      if (a.option == "--dt-min" || a.option == "--dt-grow-after") run = "--dt-control fixed";
+      throw std::invalid_argument(fmt::format("{} applies to {}, not to this run ({})", a.option, a.where, run));
+    }
+}
+
 void validate(const RunConfig& c) {
   options::validate(all_options(), c);
   if (c.output.out.empty()) throw std::invalid_argument("--out DIR is required");
+  if (c.machine.threads > thread_cap())
+    throw std::invalid_argument(fmt::format("--threads {} is far more than the {} cores of this machine (at most {})",
+                                            c.machine.threads, machine_cores(), thread_cap()));
   if (!is_implicit(c.integrator.scheme) && c.solver.solver != "relax")
     throw std::invalid_argument(fmt::format("--solver applies to the IMP schemes, not {}", c.integrator.scheme));
 }

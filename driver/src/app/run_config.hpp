@@ -2,6 +2,7 @@
 // Everything a run is configured with: each module's settings, gathered. The option rows come
 // from the modules' tables (scene, model, integrator, solver, neighbours, output) plus the run's
 // own (time step, end, machine); nothing here lists an option a second time.
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -21,6 +22,11 @@ struct MachineSettings {
   int threads = 0;  // 0: OpenMP default
 };
 
+// Bounds on the work of a run.
+struct LimitSettings {
+  long max_steps = 10'000'000;  // a run whose settings imply more steps is refused
+};
+
 struct RunConfig {
   SceneParams scene;
   ModelSettings model;
@@ -30,6 +36,7 @@ struct RunConfig {
   NeighbourSettings neighbours;
   MachineSettings machine;
   OutputSettings output;
+  LimitSettings limits;
 };
 
 struct OptionGroup {
@@ -45,6 +52,25 @@ const options::Row<RunConfig>* find_option(const std::string& name);
 // Every row's checks and the rules that combine options; throws std::invalid_argument naming
 // the offending option.
 void validate(const RunConfig& c);
+
+// Where an option applies: every option that does not apply to every run is listed with the
+// schemes (and solvers, step control) it applies to.
+struct Applicability {
+  std::string option;  // "--alpha"
+  std::function<bool(const RunConfig&)> applies;
+  std::string where;   // "the IMP schemes with --solver relax"
+};
+const std::vector<Applicability>& option_applicability();
+// The options that apply to every run (the rest are in option_applicability()).
+const std::vector<std::string>& universal_options();
+// Refuses (std::invalid_argument) an option in given (as typed, "--alpha") that does not apply
+// to the configured run, naming it and where it applies. Options left at their defaults are
+// never refused.
+void check_applicable(const RunConfig& c, const std::vector<std::string>& given);
+
+// The most --threads accepted (a multiple of the machine's cores) and the machine's cores.
+int thread_cap();
+int machine_cores();
 
 // Every option by its JSON key, for summary.json and checkpoints; from_json throws
 // std::invalid_argument for a missing or ill-typed key.
