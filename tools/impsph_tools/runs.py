@@ -14,7 +14,8 @@ def default_binary():
 
 def run(binary, out, args, quiet=True, check=True):
     """Runs `impsph run normal-impact ARGS --out OUT`; returns (exit code, summary dict or None)."""
-    cmd = [binary, "run", "normal-impact", *[str(a) for a in args], "--out", out]
+    # The study owns its run directories: a run again replaces the last one's files.
+    cmd = [binary, "run", "normal-impact", *[str(a) for a in args], "--out", out, "--overwrite"]
     if quiet:
         cmd.append("--quiet")
     proc = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)

@@ -2,6 +2,7 @@
 #include <cstdio>
 #include <iostream>
 #include <new>
+#include <string>
 #include <stdexcept>
 
 #include "app/cli.hpp"
@@ -21,14 +22,16 @@ int main(int argc, char** argv) {
         std::printf(")\n");
         return exit_code::ok;
       }
-      case Command::Kind::run: return run_simulation(cmd.config);
+      case Command::Kind::run: return run_simulation(cmd.config, cmd.given);
       case Command::Kind::restart: return restart_simulation(cmd.checkpoint, cmd.config, cmd.given);
     }
   } catch (const std::invalid_argument& e) {
     std::fprintf(stderr, "impsph: %s\n", e.what());
     return exit_code::bad_input;
-  } catch (const std::bad_alloc&) {
-    std::fprintf(stderr, "impsph: out of memory\n");
+  } catch (const std::bad_alloc& e) {
+    // OutOfMemory names what needed the memory; a plain std::bad_alloc does not.
+    const std::string what = e.what();
+    std::fprintf(stderr, "impsph: %s\n", what == "std::bad_alloc" ? "out of memory" : what.c_str());
     return exit_code::failure;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "impsph: %s\n", e.what());

@@ -1,11 +1,14 @@
 #include "app/simulation.hpp"
 
+#include <unistd.h>
+
 #include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <csignal>
 #include <cstdio>
 #include <filesystem>
+#include <memory>
 #include <stdexcept>
 
 #include <fmt/format.h>
@@ -21,81 +24,110 @@ namespace impsph {
 
 namespace {
 
+// SIGINT, SIGTERM, SIGHUP and SIGPIPE ask the run to stop: the fixed-point loop checks at every
+// iteration, the run loop after every step.
 std::atomic<bool> stop_requested{false};
 extern "C" void on_signal(int) { stop_requested = true; }
+constexpr int stop_signals[] = {SIGINT, SIGTERM, SIGHUP, SIGPIPE};
+
+class SignalHandlers {
+ public:
+  SignalHandlers() {
+    stop_requested = false;
+    struct sigaction sa {};
+    sa.sa_handler = on_signal;
+    sigemptyset(&sa.sa_mask);
+    for (std::size_t k = 0; k < std::size(stop_signals); ++k) sigaction(stop_signals[k], &sa, &old_[k]);
+  }
+  ~SignalHandlers() {
+    for (std::size_t k = 0; k < std::size(stop_signals); ++k) sigaction(stop_signals[k], &old_[k], nullptr);
+  }
+
+ private:
+  struct sigaction old_[std::size(stop_signals)] {};
+};
+
+// Thrown from the fixed-point loop when a stop was asked for; the run loop rolls the step back.
+struct Interrupted : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
 
 double seconds_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
 // A run of the command line: the assembly, its writers, checkpoints, progress and the summary.
+//
+// Status in summary.json: "running" from before the first step, then the run's end: "ok" (it did
+// what was asked), "diverged" (exit 3), "interrupted" (130), "failed" (1, or 2 for input found
+// bad only once the directory was the run's). A run killed without a chance to write (kill -9)
+// leaves "running" with its pid.
 template <class Real, int Dim>
 class Simulation final : public RunObserver<Real, Dim>, public Persistent {
  public:
-  // A fresh run, or (with a checkpoint) the continuation of one.
-  Simulation(const RunConfig& cfg, const CheckpointReader* ck)
+  // A fresh run, or (with a checkpoint) the continuation of one. Everything that can be checked
+  // before the output directory is touched is checked here (std::invalid_argument).
+  Simulation(const RunConfig& cfg, const CheckpointReader* ck, std::vector<std::string> warnings)
       : cfg_(cfg),
         run_(cfg),
         out_(cfg.output.out),
         energy_(run_.scene.c0, run_.scene.length),
         residuals_(cfg.output.log_residuals),
         vtk_(out_, cfg.output.vtk_every),
-        state_(*run_.loop) {
+        state_(*run_.loop),
+        warnings_(std::move(warnings)),
+        warnings_shown_(warnings_.size()) {
     RunLoop<Real, Dim>& loop = *run_.loop;
     for (RunObserver<Real, Dim>* o : std::initializer_list<RunObserver<Real, Dim>*>{&energy_, &solver_, &residuals_, &vtk_, this})
       loop.observe(o);
     if (ck) {
       for (Persistent* p : parts()) p->restore(*ck);
+      const fs::path f(ck->source());
+      source_dir_ = f.has_parent_path() ? f.parent_path() : fs::path(".");
+      restarted_ = true;
     } else {
       energy_.start(loop);
     }
+    check_scene();
+    check_plan();
   }
 
   int run() {
-    prepare_output_dir(out_);
-    if (vtk_.enabled()) prepare_output_dir(out_ / "vtk");
-    RunLoop<Real, Dim>& loop = *run_.loop;
-    if (vtk_.enabled() && vtk_.empty()) vtk_.write(loop);
-
-    stop_requested = false;
-    auto old_int = std::signal(SIGINT, on_signal);
-    auto old_term = std::signal(SIGTERM, on_signal);
-    last_save_ = std::chrono::steady_clock::now();
-    step0_ = loop.clock.step;
-    while (!run_.finished()) {
-      try {
-        loop.step(run_.next_dt());
-      } catch (const Diverged& e) {
-        status_ = "diverged";
-        code_ = exit_code::diverged;
-        message_ = fmt::format("diverged at step {} (t c0 = {:.4g}): {}", loop.clock.step + 1,
-                               run_.time_in_units(loop.clock.t), e.what());
-        break;
-      }
-      if (stop_requested) {
-        status_ = "interrupted";
-        code_ = exit_code::interrupted;
-        message_ = fmt::format("interrupted after step {}", loop.clock.step);
-        break;
-      }
+    const SignalHandlers handlers;
+    claim_output();  // throws before the directory is the run's: nothing of another run is touched
+    try {
+      start_files();
+      loop_until_done();
+    } catch (const std::invalid_argument& e) {
+      fail(exit_code::bad_input, e.what());
+    } catch (const std::bad_alloc& e) {
+      fail(exit_code::failure, std::string(e.what()) == "std::bad_alloc" ? "out of memory" : e.what());
+    } catch (const std::exception& e) {
+      fail(exit_code::failure, e.what());
     }
-    std::signal(SIGINT, old_int);
-    std::signal(SIGTERM, old_term);
     finish();
     return code_;
   }
 
+  // After every fixed-point iteration: a stop request ends the step here (it is rolled back).
+  void on_iteration(long step, int iteration, double) override {
+    if (stop_requested)
+      throw Interrupted(fmt::format("interrupted in iteration {} of step {}", iteration, step));
+  }
+
   // After every step (the tables and VTK have seen it): checkpoints and progress.
-  void on_step(const RunLoop<Real, Dim>& loop, const StepReport&, double) override {
+  void on_step(const RunLoop<Real, Dim>& loop, const StepReport& rep, double) override {
+    if (!rep.converged && first_unconverged_ < 0) first_unconverged_ = loop.clock.step;
     const long every = cfg_.output.checkpoint_every;
     if (every > 0 && loop.clock.step % every == 0) {
       write_checkpoint();
       last_save_ = std::chrono::steady_clock::now();
-      save();
+      save_summary();
     }
     if (!stop_requested && seconds_since(last_save_) >= cfg_.output.progress_interval) {
       last_save_ = std::chrono::steady_clock::now();
-      save();
+      flush_files(false);
+      save_summary();
       progress();
     }
   }
@@ -109,19 +141,190 @@ class Simulation final : public RunObserver<Real, Dim>, public Persistent {
 
  private:
   std::vector<Persistent*> parts() { return {&state_, &energy_, &solver_, &residuals_, &vtk_, this}; }
+  std::vector<Table*> tables() {
+    std::vector<Table*> t{&energy_, &solver_};
+    if (residuals_.enabled()) t.push_back(&residuals_);
+    return t;
+  }
+
+  // The scene and model as numbers a run can work with: a finite pressure scale and energy, and
+  // particles that interact (bad input otherwise, exit 2).
+  void check_scene() {
+    const Scene& sc = run_.scene;
+    const double scale = sc.rho0 * sc.c0 * sc.c0;
+    if (!std::isfinite(scale) || !(scale > 0) || !std::isfinite(run_.loop->ledger.E0))
+      throw std::invalid_argument(fmt::format(
+          "the scene's sound speed c0 = {:.6g} (--mach {}) gives a pressure scale rho0 c0^2 = {:.6g} and an energy E0 = "
+          "{:.6g} that {} cannot hold",
+          sc.c0, cfg_.scene.mach, scale, run_.loop->ledger.E0, sizeof(Real) == 4 ? "float" : "double"));
+    const Particles<Real, Dim>& P = run_.particles;
+    CellListOptions<Real, Dim> opt;
+    opt.radius = WendlandC2<Real, Dim>(Real(sc.h)).support;
+    for (int d = 0; d < Dim; ++d) {
+      opt.boundary[d] = sc.boundary[std::size_t(d)];
+      opt.lo[d] = Real(sc.lo[std::size_t(d)]);
+      opt.hi[d] = Real(sc.hi[std::size_t(d)]);
+    }
+    std::size_t first = 0;
+    const std::size_t alone = count_isolated<Real, Dim>(P[P.x()], P.size(), opt, &first);
+    if (alone > 0)
+      throw std::invalid_argument(fmt::format(
+          "{} of {} particles (the first: particle {}) have no neighbour within the kernel's support {:.6g} = {:.3g} h "
+          "(h/dx = {}): they would never interact; raise --hdx",
+          alone, P.size(), first, double(opt.radius), double(opt.radius) / sc.h, cfg_.scene.hdx));
+  }
+
+  // The number of steps the settings imply must fit --max-steps, the step must be a usable
+  // number, and a restart must have something left to run (std::invalid_argument otherwise).
+  void check_plan() {
+    const RunLoop<Real, Dim>& loop = *run_.loop;
+    const double dt = run_.dt;
+    if (!std::isnormal(dt) || dt <= 0)
+      throw std::invalid_argument(fmt::format("--cfl {} gives the time step dt = cfl h / c0 = {:.6g} (h = {:.6g}, c0 = "
+                                              "{:.6g}): not a usable step",
+                                              cfg_.run.cfl, dt, run_.scene.h, run_.scene.c0));
+    if (run_.finished())
+      throw std::invalid_argument(fmt::format(
+          "nothing to run: the run is at step {} (t c0 = {:.6g}), where --steps {} / --t-end {} end it", loop.clock.step,
+          run_.time_in_units(loop.clock.t), cfg_.run.max_steps, cfg_.run.t_end));
+    const double planned = run_.planned_steps();
+    const long limit = cfg_.limits.max_steps;
+    if (!(planned <= double(limit - loop.clock.step)))
+      throw std::invalid_argument(fmt::format(
+          "the settings imply {:.4g} steps ({}--t-end {} at dt = {:.4g} = --cfl {} h / c0{}), more than --max-steps {}; "
+          "raise --max-steps, or run a larger --cfl, a smaller --t-end or fewer --steps",
+          planned, loop.clock.step > 0 ? fmt::format("from step {} to ", loop.clock.step) : "", cfg_.run.t_end, dt,
+          cfg_.run.cfl, run_.adaptive() ? "; an adaptive run takes at least as many" : "", limit));
+  }
+
+  // Makes the output directory the run's: created, locked, no other run's files in it (unless
+  // --overwrite), no temporaries of a killed run, and, for a restart, the tables it continues.
+  void claim_output() {
+    prepare_output_dir(out_);
+    lock_ = std::make_unique<DirectoryLock>(out_);
+    std::error_code ec;
+    own_dir_ = restarted_ && fs::equivalent(out_, source_dir_, ec);
+    if (restarted_) {  // the tables to continue must be there before anything is changed
+      for (Table* t : tables()) t->verify_resumable(source_dir_);
+      vtk_.verify_resumable(source_dir_);
+    }
+    if (!own_dir_) {
+      const auto found = run_files(out_);
+      if (!found.empty() && !cfg_.output.overwrite) {
+        std::string names;
+        for (std::size_t k = 0; k < found.size() && k < 4; ++k)
+          names += (k ? ", " : "") + fs::relative(found[k], out_, ec).string();
+        throw std::invalid_argument(fmt::format(
+            "output directory {} holds another run's results ({}{}); give --overwrite to replace them, or another --out",
+            out_.string(), names, found.size() > 4 ? fmt::format(" and {} more", found.size() - 4) : ""));
+      }
+      remove_run_files(out_);
+    }
+    remove_stale_temporaries(out_);
+    if (own_dir_) remove_files_after(out_, run_.loop->clock.step);
+    if (vtk_.enabled()) prepare_output_dir(out_ / "vtk");
+  }
+
+  void start_files() {
+    save_summary();  // "running"
+    if (restarted_) {
+      for (Table* t : tables()) t->resume(out_, source_dir_);
+      vtk_.resume(source_dir_);
+    } else {
+      for (Table* t : tables()) t->create(out_);
+      vtk_.create();
+    }
+    RunLoop<Real, Dim>& loop = *run_.loop;
+    if (vtk_.enabled() && vtk_.empty()) vtk_.write(loop);
+  }
+
+  void loop_until_done() {
+    RunLoop<Real, Dim>& loop = *run_.loop;
+    last_save_ = std::chrono::steady_clock::now();
+    step0_ = loop.clock.step;
+    while (!run_.finished()) {
+      if (loop.clock.step >= cfg_.limits.max_steps) {
+        status_ = "failed";
+        code_ = exit_code::failure;
+        message_ = fmt::format(
+            "stopped at --max-steps {} at t c0 = {:.4g}, before --t-end {}: adaptive control cut the step to {:.3g} of "
+            "the requested; raise --max-steps, or lower --cfl",
+            cfg_.limits.max_steps, run_.time_in_units(loop.clock.t), cfg_.run.t_end, loop.control.dt() / run_.dt);
+        return;
+      }
+      try {
+        loop.step(run_.next_dt());
+      } catch (const Diverged& e) {
+        status_ = "diverged";
+        code_ = exit_code::diverged;
+        message_ = fmt::format("diverged at step {} (t c0 = {:.4g}): {}. {}", loop.clock.step + 1,
+                               run_.time_in_units(loop.clock.t), e.what(), divergence_hint());
+        return;
+      } catch (const Interrupted& e) {
+        residuals_.rollback();
+        status_ = "interrupted";
+        code_ = exit_code::interrupted;
+        message_ = fmt::format("{}: rolled back to step {}, the last completed one", e.what(), loop.clock.step);
+        return;
+      }
+      if (stop_requested) {
+        status_ = "interrupted";
+        code_ = exit_code::interrupted;
+        message_ = fmt::format("interrupted after step {}", loop.clock.step);
+        return;
+      }
+    }
+    status_ = "ok";
+  }
+
+  // What may help a run that diverged, for its scheme and settings.
+  std::string divergence_hint() const {
+    std::vector<std::string> h;
+    h.push_back(fmt::format("a smaller --cfl (now {})", cfg_.run.cfl));
+    if (run_.adaptive())
+      h.push_back("a smaller --dt-min");
+    else
+      h.push_back("--dt-control adaptive (retries a failed step with dt/2)");
+    if (is_implicit(cfg_.integrator.scheme)) {
+      if (cfg_.integrator.positions == MidPositions::mid) h.push_back("--positions start");
+      if (cfg_.solver.solver == "relax") {
+        h.push_back("--solver anderson");
+        h.push_back(fmt::format("stronger relaxation (--alpha closer to 1, now {})", cfg_.solver.alpha));
+      } else {
+        h.push_back("--solver relax with --alpha close to 1");
+      }
+    } else {
+      h.push_back("an IMP scheme (--scheme imp-geometric)");
+    }
+    std::string s = "What may help: ";
+    for (std::size_t k = 0; k < h.size(); ++k) s += (k ? (k + 1 == h.size() ? " or " : ", ") : "") + h[k];
+    return s;
+  }
+
+  void fail(int code, const std::string& what) {
+    status_ = "failed";
+    code_ = code;
+    message_ = what;
+  }
+
+  void flush_files(bool sync) {
+    for (Table* t : tables()) t->flush(sync);
+    vtk_.flush(sync);
+  }
 
   void write_checkpoint() {
+    flush_files(true);  // the checkpoint records the tables' lengths: they are on disk first
     CheckpointWriter w(sizeof(Real), Dim);
     w.add_text("config", config_to_json(cfg_));
     for (Persistent* p : parts()) p->save(w);
-    write_file_atomic(out_ / fmt::format("checkpoint_{:06d}.impsph", run_.loop->clock.step), w.finish());
+    const long step = run_.loop->clock.step;
+    write_file_atomic(out_ / checkpoint_name(step), w.finish());
+    last_checkpoint_ = step;
+    prune_checkpoints(out_, step, cfg_.output.keep_checkpoints);
   }
 
-  void save() {
+  void save_summary() {
     const RunLoop<Real, Dim>& loop = *run_.loop;
-    energy_.write(out_);
-    solver_.write(out_);
-    if (residuals_.enabled()) residuals_.write(out_);
     const Ledger& l = loop.ledger;
     const RunStats& st = loop.stats;
     const double es = l.energy_scale();
@@ -140,7 +343,8 @@ class Simulation final : public RunObserver<Real, Dim>, public Persistent {
                         {"status", status_},
                         {"message", message_},
                         {"warnings", warnings_},
-                        {"exit_code", code_},
+                        {"exit_code", status_ == "running" ? nlohmann::json(nullptr) : nlohmann::json(code_)},
+                        {"pid", long(::getpid())},
                         {"E0", l.E0},
                         {"t_c0", run_.time_in_units(loop.clock.t)},
                         {"dt", run_.dt},
@@ -150,6 +354,7 @@ class Simulation final : public RunObserver<Real, Dim>, public Persistent {
                         {"iters_max", st.iters_max},
                         {"sweeps_per_step", steps ? double(st.sweeps) / double(steps) : 0.0},
                         {"unconverged_steps", st.unconverged},
+                        {"first_unconverged_step", first_unconverged_},
                         {"residual_worst", st.worst_residual},
                         {"sorts", st.sorts},
                         {"rejected_steps", loop.control.rejected()},
@@ -173,20 +378,40 @@ class Simulation final : public RunObserver<Real, Dim>, public Persistent {
                  double(total - loop.clock.step) / rate);
   }
 
+  // Every exit path ends here: the files completed, the final status written, the messages.
   void finish() {
     const RunLoop<Real, Dim>& loop = *run_.loop;
-    if (code_ == exit_code::ok) vtk_.finish(loop);
+    try {
+      if (code_ == exit_code::ok) vtk_.finish(loop);
+      // An interrupted run can be continued: checkpoint its last completed step.
+      if (code_ == exit_code::interrupted && cfg_.output.checkpoint_every > 0 && last_checkpoint_ != loop.clock.step)
+        write_checkpoint();
+      flush_files(true);
+    } catch (const std::exception& e) {
+      if (code_ == exit_code::ok || code_ == exit_code::interrupted) {
+        fail(exit_code::failure, e.what());
+      } else {
+        message_ += std::string("; then: ") + e.what();
+      }
+    }
     // A run can stay finite and still be garbage: say so when the state energy moved by more
     // than 10 % (an explicit scheme beyond its stability limit, or an unconverged IMP).
     const double drift = (loop.ledger.now.total() - loop.ledger.E0) / loop.ledger.energy_scale();
     if (code_ == exit_code::ok && std::fabs(drift) > 0.1)
       warnings_.push_back(fmt::format("the state energy changed by {:+.1f} % over the run", 100 * drift));
     if (loop.stats.unconverged > 0)
-      warnings_.push_back(fmt::format("{} of {} steps ended with an unconverged fixed point", loop.stats.unconverged,
-                                      loop.clock.step));
-    save();
-    for (const auto& w : warnings_)
-      if (!cfg_.output.quiet || std::fabs(drift) > 0.1) std::fprintf(stderr, "impsph: warning: %s\n", w.c_str());
+      warnings_.push_back(fmt::format(
+          "{} of {} steps ended with an unconverged fixed point (the first: step {}; worst residual {:.3g}, --tol {})",
+          loop.stats.unconverged, loop.clock.step, first_unconverged_, loop.stats.worst_residual, cfg_.integrator.tol));
+    try {
+      save_summary();
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "impsph: %s\n", e.what());
+      if (code_ == exit_code::ok || code_ == exit_code::interrupted) code_ = exit_code::failure;
+    }
+    // Warnings are not progress: --quiet does not hide them.
+    for (std::size_t k = warnings_shown_; k < warnings_.size(); ++k)
+      std::fprintf(stderr, "impsph: warning: %s\n", warnings_[k].c_str());
     if (!message_.empty()) std::fprintf(stderr, "impsph: %s\n", message_.c_str());
     if (!cfg_.output.quiet && code_ == exit_code::ok)
       std::fprintf(stderr, "impsph: %s, %zu particles, %ld steps, %ld sweeps, state drift %+.3e, %.2f s\n",
@@ -196,38 +421,52 @@ class Simulation final : public RunObserver<Real, Dim>, public Persistent {
 
   RunConfig cfg_;
   Assembly<Real, Dim> run_;
-  fs::path out_;
+  fs::path out_, source_dir_;
+  bool restarted_ = false, own_dir_ = false;
+  std::unique_ptr<DirectoryLock> lock_;
   EnergyTable<Real, Dim> energy_;
   SolverTable<Real, Dim> solver_;
   ResidualLog<Real, Dim> residuals_;
   VtkSeries<Real, Dim> vtk_;
   RunState<Real, Dim> state_;
-  std::string status_ = "ok", message_;
+  std::string status_ = "running", message_;
   std::vector<std::string> warnings_;
+  std::size_t warnings_shown_ = 0;  // the first ones were shown before the run
   int code_ = exit_code::ok;
   double wall_before_ = 0;
-  long step0_ = 0;
+  long step0_ = 0, last_checkpoint_ = -1, first_unconverged_ = -1;
   std::chrono::steady_clock::time_point last_save_;
   const std::chrono::steady_clock::time_point wall0_ = std::chrono::steady_clock::now();
 };
 
 template <class Real, int Dim>
-int run_typed(const RunConfig& cfg, const CheckpointReader* ck) {
-  Simulation<Real, Dim> sim(cfg, ck);
+int run_typed(const RunConfig& cfg, const CheckpointReader* ck, std::vector<std::string> warnings) {
+  Simulation<Real, Dim> sim(cfg, ck, std::move(warnings));
   return sim.run();
 }
 
-int dispatch(const RunConfig& cfg, const CheckpointReader* ck) {
+int dispatch(const RunConfig& cfg, const CheckpointReader* ck, const std::vector<std::string>& given) {
   validate(cfg);
+  check_applicable(cfg, given);
+  std::vector<std::string> warnings;
+  if (cfg.machine.threads > machine_cores()) {
+    warnings.push_back(fmt::format("--threads {} is more than the {} cores of this machine: the threads share them "
+                                   "and every sweep waits for the slowest",
+                                   cfg.machine.threads, machine_cores()));
+    std::fprintf(stderr, "impsph: warning: %s\n", warnings.back().c_str());
+  }
   if (cfg.machine.threads > 0) omp_set_num_threads(cfg.machine.threads);
   const bool single = cfg.machine.precision == "float";
-  if (cfg.scene.dim == 2) return single ? run_typed<float, 2>(cfg, ck) : run_typed<double, 2>(cfg, ck);
-  return single ? run_typed<float, 3>(cfg, ck) : run_typed<double, 3>(cfg, ck);
+  if (cfg.scene.dim == 2)
+    return single ? run_typed<float, 2>(cfg, ck, warnings) : run_typed<double, 2>(cfg, ck, warnings);
+  return single ? run_typed<float, 3>(cfg, ck, warnings) : run_typed<double, 3>(cfg, ck, warnings);
 }
 
 }  // namespace
 
-int run_simulation(const RunConfig& config) { return dispatch(config, nullptr); }
+int run_simulation(const RunConfig& config, const std::vector<std::string>& given) {
+  return dispatch(config, nullptr, given);
+}
 
 int restart_simulation(const std::string& checkpoint, const RunConfig& overrides,
                        const std::vector<std::string>& given) {
@@ -240,13 +479,17 @@ int restart_simulation(const std::string& checkpoint, const RunConfig& overrides
   } catch (const std::invalid_argument& e) {
     ck.fail(e.what());
   }
+  // Without --out the run continues beside its checkpoint (the path saved in it may not be the
+  // one to use: relative to another directory, or not representable in JSON).
+  const fs::path f(checkpoint);
+  cfg.output.out = f.has_parent_path() ? f.parent_path().string() : ".";
   for (const auto& option : given) {
     const options::Row<RunConfig>* row = find_option(option);
     if (!row || !row->restart_may_change)
       throw std::invalid_argument(option + " cannot change on --restart (it is the checkpointed run's)");
     row->set(cfg, row->get(overrides));
   }
-  return dispatch(cfg, &ck);
+  return dispatch(cfg, &ck, given);
 }
 
 }  // namespace impsph

@@ -8,7 +8,9 @@
 namespace impsph {
 
 // Runs the configured simulation and returns the process exit code. Messages go to stderr.
-int run_simulation(const RunConfig& config);
+// given lists the options the user set explicitly (an option that does not apply to the run is
+// refused only when given). Bad input throws std::invalid_argument.
+int run_simulation(const RunConfig& config, const std::vector<std::string>& given = {});
 
 // Continues the run saved in a checkpoint. given lists the options the user set explicitly;
 // only those whose row may change on a restart are taken from overrides (others:
