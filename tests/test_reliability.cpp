@@ -86,15 +86,19 @@ TEST(Determinism, EnergyTableDoesNotDependOnThreads) {
   }
 }
 
-// A valid checkpoint to corrupt, written by a short run.
-const std::string& valid_checkpoint() {
-  static const std::string bytes = [] {
-    const fs::path d = scratch("ck");
-    impsph("run normal-impact --nx 8 --steps 2 --checkpoint-every 2 --quiet --out " + d.string());
-    std::string b = slurp(d / "checkpoint_000002.impsph");
-    fs::remove_all(d);
-    return b;
+// A short run with a checkpoint at step 2, kept for the tests (a restart continues the tables
+// beside the checkpoint); the checkpoint's bytes to corrupt.
+const fs::path& checkpointed_run() {
+  static const fs::path d = [] {
+    const fs::path dir = scratch("ck");
+    impsph("run normal-impact --nx 8 --steps 2 --checkpoint-every 2 --quiet --out " + dir.string());
+    return dir;
   }();
+  return d;
+}
+
+const std::string& valid_checkpoint() {
+  static const std::string bytes = slurp(checkpointed_run() / "checkpoint_000002.impsph");
   return bytes;
 }
 
@@ -156,8 +160,7 @@ std::uint64_t fnv1a(const std::string& s) {
 // std::invalid_argument, or in a run that ends normally (0) or as diverged (3), never a crash.
 TEST(Checkpoint, HostileContentWithValidChecksumIsHandled) {
   const std::string& good = valid_checkpoint();
-  const fs::path dir = scratch("hostile");
-  fs::create_directories(dir);
+  const fs::path dir = checkpointed_run();  // the mutant sits beside the run's tables
   std::mt19937 gen(7);
   std::uniform_int_distribution<std::size_t> where(32, good.size() - 9);
   int clean_errors = 0, runs = 0;
@@ -169,7 +172,7 @@ TEST(Checkpoint, HostileContentWithValidChecksumIsHandled) {
     const fs::path f = dir / "mutant.impsph";
     std::ofstream(f, std::ios::binary) << b;
     std::string log;
-    const int rc = impsph("run --restart " + f.string() + " --steps 3 --quiet --out " + (dir / "out").string(), &log);
+    const int rc = impsph("run --restart " + f.string() + " --steps 3 --quiet --overwrite --out " + (dir / "out").string(), &log);
     ASSERT_TRUE(rc == 0 || rc == 2 || rc == 3) << "exit " << rc << ": " << log;
     if (rc == 2) {
       ++clean_errors;
@@ -179,7 +182,7 @@ TEST(Checkpoint, HostileContentWithValidChecksumIsHandled) {
     }
   }
   EXPECT_GT(clean_errors, 0);  // most mutations hit structure or the configuration text
-  fs::remove_all(dir);
+  EXPECT_GT(runs, 0);          // and some are restored and run
 }
 
 // Random and hostile command lines: the parser always returns (never throws, never crashes);
