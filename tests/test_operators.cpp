@@ -381,6 +381,24 @@ TYPED_TEST(OperatorTest, RejectsInconsistentInput) {
       EXPECT_NE(std::string(e.what()).find("particle 3"), std::string::npos) << e.what();
     }
   }
+  // A zero or negative volume is named as such, a NaN one as non-finite.
+  for (const Real bad : {Real(0), Real(-1), std::numeric_limits<Real>::quiet_NaN()}) {
+    auto Q = P;
+    Q.vol[2] = bad;
+    try {
+      grad_div(SimdPath{}, cl, W, Q.view(), out.view());
+      ADD_FAILURE() << "volume " << bad << " accepted";
+    } catch (const std::invalid_argument& e) {
+      const std::string what = e.what();
+      EXPECT_NE(what.find("particle 2"), std::string::npos) << what;
+      if (std::isnan(bad)) {
+        EXPECT_NE(what.find("non-finite volume"), std::string::npos) << what;
+      } else {
+        EXPECT_NE(what.find("volume <= 0"), std::string::npos) << what;
+        EXPECT_EQ(what.find("non-finite"), std::string::npos) << what;
+      }
+    }
+  }
 }
 
 // The checked mode detects positions that moved more than skin/2 since the sort and names the

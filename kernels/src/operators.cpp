@@ -111,9 +111,12 @@ PositionArrays<Real, Dim> checked_inputs(const char* op, const CellList<Real, Di
   }
   if (bad >= 0) {
     const std::size_t i = std::size_t(bad);
-    std::string what = !(std::isfinite(in.vol[i]) && in.vol[i] > Real(0)) ? "volume (must be > 0)"
-                       : need_p && !std::isfinite(in.p[i])                  ? "pressure"
-                                                                            : "position or velocity";
+    if (std::isfinite(in.vol[i]) && !(in.vol[i] > Real(0)))
+      fail("particle " + std::to_string(i) + " has a volume <= 0 (" + std::to_string(double(in.vol[i])) +
+           "; it must be > 0)");
+    std::string what = !std::isfinite(in.vol[i])            ? "volume"
+                       : need_p && !std::isfinite(in.p[i]) ? "pressure"
+                                                           : "position or velocity";
     fail("particle " + std::to_string(i) + " has a non-finite " + what);
   }
   // Moved too far since the last sort: pairs beyond the candidates would be missed silently.
