@@ -42,3 +42,63 @@ inline std::string slurp(const std::filesystem::path& p) {
 }
 
 }  // namespace impsph::test
+
+#include <fcntl.h>
+#include <signal.h>
+#include <spawn.h>
+
+#include <chrono>
+#include <thread>
+#include <vector>
+
+extern char** environ;
+
+namespace impsph::test {
+
+// The binary started in the background with its stdout and stderr in log; for signal tests.
+struct Process {
+  pid_t pid = -1;
+  std::filesystem::path log;
+};
+
+inline Process spawn_impsph(const std::vector<std::string>& args, const std::filesystem::path& log) {
+  std::vector<std::string> all = {IMPSPH_EXE};
+  all.insert(all.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (auto& a : all) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  posix_spawn_file_actions_addopen(&fa, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_adddup2(&fa, 1, 2);
+  Process p;
+  p.log = log;
+  if (posix_spawn(&p.pid, IMPSPH_EXE, &fa, nullptr, argv.data(), environ) != 0) p.pid = -1;
+  posix_spawn_file_actions_destroy(&fa);
+  return p;
+}
+
+// Waits up to timeout_s for the process; its exit code (-1000 - signal if killed by one), or
+// -1 if it is still running then.
+inline int wait_for(const Process& p, double timeout_s) {
+  const auto t0 = std::chrono::steady_clock::now();
+  for (;;) {
+    int status = 0;
+    const pid_t r = waitpid(p.pid, &status, WNOHANG);
+    if (r == p.pid) return WIFEXITED(status) ? WEXITSTATUS(status) : -1000 - (WIFSIGNALED(status) ? WTERMSIG(status) : 0);
+    if (std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() > timeout_s) return -1;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+}
+
+// Waits (up to timeout_s) until the file exists and contains text.
+inline bool wait_until_contains(const std::filesystem::path& file, const std::string& text, double timeout_s) {
+  const auto t0 = std::chrono::steady_clock::now();
+  while (std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() < timeout_s) {
+    if (slurp(file).find(text) != std::string::npos) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return false;
+}
+
+}  // namespace impsph::test

@@ -73,8 +73,13 @@ TEST(Cli, DivergenceIsReported) {
                           out.string());
   EXPECT_EQ(r.code, 3) << r.output;
   EXPECT_NE(r.output.find("diverged at step"), std::string::npos) << r.output;
+  // What to change: the message names the options that may help.
+  EXPECT_NE(r.output.find("What may help: a smaller --cfl (now 10)"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("--dt-control adaptive"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("an IMP scheme"), std::string::npos) << r.output;
   const auto j = nlohmann::json::parse(slurp(out / "summary.json"));
   EXPECT_EQ(j["status"], "diverged");
+  EXPECT_NE(j["message"].get<std::string>().find("What may help"), std::string::npos);
   EXPECT_EQ(lines(out / "energy.csv"), std::size_t(j["steps"].get<long>()) + 2);
   fs::remove_all(out);
 }
@@ -114,13 +119,76 @@ INSTANTIATE_TEST_SUITE_P(
                       BadInput{"normal-impact --cfl 2 --dt-min 3", "--dt-min"},
                       BadInput{"normal-impact --dt-grow-after 0", "--dt-grow-after"},
                       BadInput{"normal-impact --dt-control sometimes", "--dt-control"},
-                      BadInput{"normal-impact --nx 20.5", "integer"}),
+                      BadInput{"normal-impact --nx 20.5", "must be an integer"},
+                      BadInput{"normal-impact --nx 20.0", "must be an integer"},
+                      // Runs whose step count does not fit, or exceeds --max-steps.
+                      BadInput{"normal-impact --nx 20 --t-end 1e18", "imply 1e+19 steps"},
+                      BadInput{"normal-impact --nx 20 --cfl 1e-19", "steps"},
+                      BadInput{"normal-impact --nx 20 --cfl 1e-9", "imply 3e+10 steps"},
+                      BadInput{"normal-impact --nx 20 --cfl 1e-310", "not a usable step"},
+                      BadInput{"normal-impact --nx 20 --cfl 5e-324 --steps 3", "not a usable step"},
+                      BadInput{"normal-impact --nx 20 --steps 200 --cfl 0.01 --max-steps 100", "--max-steps 100"},
+                      BadInput{"normal-impact --max-steps 0", "--max-steps"},
+                      BadInput{"normal-impact --max-steps 1e7", "integer"},
+                      // Scenes that are numbers no run can work with.
+                      BadInput{"normal-impact --nx 20 --hdx 0.01", "no neighbour"},
+                      BadInput{"normal-impact --nx 20 --hdx 0.4", "no neighbour"},
+                      BadInput{"normal-impact --nx 8 --dim 3 --precision float --hdx 1e-30", "smoothing length"},
+                      BadInput{"normal-impact --nx 8 --hdx 1e-300", "smoothing length"},
+                      BadInput{"normal-impact --mach 1e-300", "sound speed"},
+                      // Options that do not apply to the chosen scheme, solver or step control.
+                      BadInput{"normal-impact --scheme heun --alpha 0.5", "--alpha applies to the IMP schemes"},
+                      BadInput{"normal-impact --scheme symplectic --positions start", "--positions applies"},
+                      BadInput{"normal-impact --scheme rk4 --tol 1e-6", "--tol applies"},
+                      BadInput{"normal-impact --scheme rk4 --max-iters 5", "--max-iters applies"},
+                      BadInput{"normal-impact --scheme heun --solver relax", "--solver applies"},
+                      BadInput{"normal-impact --solver anderson --alpha 0.5", "with --solver relax"},
+                      BadInput{"normal-impact --anderson-depth 4", "with --solver anderson"},
+                      BadInput{"normal-impact --scheme heun --anderson-damping 0.5", "--anderson-damping applies"},
+                      BadInput{"normal-impact --mindec 1.5", "--relax auto"},
+                      BadInput{"normal-impact --solver anderson --relax auto", "--relax applies"},
+                      BadInput{"normal-impact --dt-control fixed --dt-grow-after 2", "--dt-control adaptive"},
+                      BadInput{"normal-impact --dt-control fixed --dt-min 0.1", "--dt-min applies"},
+                      BadInput{"normal-impact --threads 4096", "--threads 4096"},
+                      BadInput{"normal-impact --keep-checkpoints -1", "--keep-checkpoints"}),
     [](const ::testing::TestParamInfo<BadInput>& info) {
       std::string name = info.param.args;
       for (char& ch : name)
         if (!std::isalnum(static_cast<unsigned char>(ch))) ch = '_';
       return name + "_" + std::to_string(info.index);
     });
+
+// An IMP that leaves the mid-point rule's domain: the hint names the solver and relaxation.
+TEST(Cli, ImpDivergenceNamesTheSolverOptions) {
+  const fs::path out = scratch("diverge_imp");
+  const Result r = impsph("run normal-impact --nx 20 --cfl 20 --max-iters 200 --dt-control fixed --quiet --out " +
+                          out.string());
+  ASSERT_EQ(r.code, 3) << r.output;
+  EXPECT_NE(r.output.find("--solver anderson"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("--alpha closer to 1"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("--positions start"), std::string::npos) << r.output;
+  fs::remove_all(out);
+}
+
+// Integers are decimal: a leading zero is not octal.
+TEST(Cli, LeadingZeroIsDecimal) {
+  const fs::path out = scratch("octal");
+  const Result r = impsph("run normal-impact --nx 024 --steps 1 --quiet --out " + out.string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  const auto j = nlohmann::json::parse(slurp(out / "summary.json"));
+  EXPECT_EQ(j["particles"], 576);
+  EXPECT_EQ(j["params"]["nx"], 24);
+  fs::remove_all(out);
+}
+
+// Options left at their defaults never count as given: an explicit scheme runs with the IMP's
+// defaults in the configuration.
+TEST(Cli, DefaultsOfOtherSchemesAreNotRefused) {
+  const fs::path out = scratch("defaults");
+  const Result r = impsph("run normal-impact --nx 8 --steps 2 --scheme heun --quiet --out " + out.string());
+  EXPECT_EQ(r.code, 0) << r.output;
+  fs::remove_all(out);
+}
 
 TEST(Cli, MissingOutIsBadInput) {
   const Result r = impsph("run normal-impact");

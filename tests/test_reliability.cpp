@@ -1,6 +1,10 @@
 // Reliability: restarts that continue bit for bit, runs that do not depend on the thread count,
 // and parsers (command line, checkpoints) that answer hostile input with a clean error.
+#include <algorithm>
+#include <chrono>
 #include <cstdio>
+#include <cstring>
+#include <limits>
 #include <filesystem>
 #include <fstream>
 #include <random>
@@ -9,8 +13,13 @@
 
 #include <gtest/gtest.h>
 
-#include "io/checkpoint.hpp"
+#include <sys/stat.h>
+
+#include "app/assembly.hpp"
 #include "app/cli.hpp"
+#include "io/checkpoint.hpp"
+#include "io/output.hpp"
+#include "particles/neighbourhood.hpp"
 #include "run_impsph.hpp"
 #include "app/simulation.hpp"
 
@@ -193,7 +202,8 @@ TEST(CommandLine, HostileArgumentsGiveCleanErrors) {
       "--relax", "--alpha", "--mindec", "--inc", "--tol", "--tol-max", "--tol-power", "--max-iters",
       "--anderson-depth", "--anderson-damping", "--skin", "--cells-per-radius", "--rebuild", "--precision",
       "--threads", "--log-residuals", "--vtk-every", "--checkpoint-every", "--quiet", "--progress-interval",
-      "--restart", "--out", "--frobnicate", "-x", "--", "--nx=", "--cfl=-", "normal-impact", "run", "info"};
+      "--restart", "--out", "--frobnicate", "-x", "--", "--nx=", "--cfl=-", "normal-impact", "run", "info",
+      "--max-steps", "--keep-checkpoints", "--overwrite", "--dt-control", "--dt-min", "--dt-grow-after", "--eos"};
   const std::vector<std::string> values = {
       "0", "-1", "1", "2", "7", "20", "1e308", "-1e308", "nan", "inf", "-inf", "1e-320", "abc", "", " ", "0x10",
       "99999999999999999999", "3.5", "imp-geometric", "anderson", "float", "auto", "\xff\xfe", "%s%n", "-",
@@ -221,6 +231,7 @@ TEST(CommandLine, HostileArgumentsGiveCleanErrors) {
     if (cmd.kind == impsph::Command::Kind::run) {
       try {
         impsph::validate(cmd.config);
+        impsph::check_applicable(cmd.config, cmd.given);
         ++accepted;
       } catch (const std::invalid_argument& e) {
         EXPECT_FALSE(std::string(e.what()).empty());
@@ -233,6 +244,174 @@ TEST(CommandLine, HostileArgumentsGiveCleanErrors) {
   }
   EXPECT_GT(rejected, 1000);
   EXPECT_GT(accepted, 10);
+}
+
+// Every option is either universal or listed with where it applies: a new scheme-specific
+// option (e.g. a solver's) must say so, or this fails.
+TEST(Options, EveryOptionHasItsApplicability) {
+  const auto& universal = impsph::universal_options();
+  for (const auto& r : impsph::all_options()) {
+    const bool u = std::find(universal.begin(), universal.end(), r.flag()) != universal.end();
+    int listed = 0;
+    for (const auto& a : impsph::option_applicability()) listed += a.option == r.flag();
+    EXPECT_EQ(int(u) + listed, 1) << r.flag() << ": universal " << u << ", listed " << listed << " times";
+  }
+  for (const auto& a : impsph::option_applicability()) EXPECT_NE(impsph::find_option(a.option), nullptr) << a.option;
+  for (const auto& u : universal) EXPECT_NE(impsph::find_option(u), nullptr) << u;
+}
+
+// Only options the user gave are refused, and each is refused only where it does not apply.
+TEST(Options, ApplicabilityOfGivenOptions) {
+  impsph::RunConfig c;
+  c.integrator.scheme = "heun";
+  EXPECT_NO_THROW(impsph::check_applicable(c, {}));
+  EXPECT_NO_THROW(impsph::check_applicable(c, {"--cfl", "--nx", "--log-residuals"}));
+  for (const char* o : {"--alpha", "--positions", "--tol", "--anderson-depth", "--mindec", "--solver"})
+    EXPECT_THROW(impsph::check_applicable(c, {o}), std::invalid_argument) << o;
+  c.integrator.scheme = "imp-geometric";
+  EXPECT_NO_THROW(impsph::check_applicable(c, {"--alpha", "--positions", "--tol", "--relax"}));
+  EXPECT_THROW(impsph::check_applicable(c, {"--anderson-damping"}), std::invalid_argument);
+  c.solver.solver = "anderson";
+  EXPECT_NO_THROW(impsph::check_applicable(c, {"--anderson-damping", "--tol"}));
+  EXPECT_THROW(impsph::check_applicable(c, {"--alpha"}), std::invalid_argument);
+  c.run.dt_control = impsph::DtControl::fixed;
+  EXPECT_THROW(impsph::check_applicable(c, {"--dt-min"}), std::invalid_argument);
+}
+
+// Particles that clump into one cell stop the sweep with std::domain_error (the run loop's
+// divergence), naming the cell; a lattice compressed by a few per cent does not.
+TEST(Neighbourhood, ClumpedParticlesAreStopped) {
+  const int nx = 30;
+  impsph::Particles<double, 2> P(std::size_t(nx * nx));
+  const double dx = 1.0 / nx, h = 2 * dx;
+  auto x = P[P.x()];
+  for (int i = 0; i < nx * nx; ++i) {
+    x[0][i] = (i % nx + 0.5) * dx;
+    x[1][i] = (i / nx + 0.5) * dx;
+  }
+  impsph::NeighbourSettings s;
+  s.rebuild = impsph::Rebuild::always;
+  impsph::Neighbourhood<double, 2> nb(2 * h, h, s);
+  ASSERT_TRUE(nb.prepare(P, P.x()));
+  const std::size_t first = nb.first_largest_cell();
+  EXPECT_GT(first, 0u);
+  x = P[P.x()];
+  for (int i = 0; i < nx * nx; ++i) x[0][i] *= 0.95, x[1][i] *= 0.95;
+  EXPECT_NO_THROW(nb.prepare(P, P.x()));
+  x = P[P.x()];
+  for (int i = 0; i < nx * nx; ++i)
+    if (i % 2) x[0][i] = x[1][i] = 0.5;  // half of them in one point
+  try {
+    nb.prepare(P, P.x());
+    ADD_FAILURE() << "a clump of " << nx * nx / 2 << " particles was accepted";
+  } catch (const std::domain_error& e) {
+    EXPECT_NE(std::string(e.what()).find("particles clumped: neighbour cell ("), std::string::npos) << e.what();
+    const std::string what = e.what();
+    const auto at = what.find("holds ");
+    ASSERT_NE(at, std::string::npos) << what;
+    EXPECT_GE(std::stol(what.substr(at + 6)), nx * nx / 2) << what;  // the clump, and the lattice's few there
+  }
+}
+
+TEST(Neighbourhood, IsolatedParticlesAreCounted) {
+  std::vector<double> x0 = {0.0, 0.1, 0.25, 1.0, 3.0}, x1 = {0.0, 0.0, 0.0, 1.0, 3.05};
+  impsph::CellListOptions<double, 2> o;
+  o.radius = 0.2;
+  std::size_t first = 99;
+  const auto isolated = [&] { return impsph::count_isolated<double, 2>({x0.data(), x1.data()}, 5, o, &first); };
+  EXPECT_EQ(isolated(), 2u);  // the ones at (1, 1) and (3, 3.05)
+  EXPECT_EQ(first, 3u);
+  o.radius = 0.01;
+  EXPECT_EQ(isolated(), 5u);
+  EXPECT_EQ(first, 0u);
+}
+
+// A position that becomes NaN in a run is met by the neighbour search (NonFinitePosition): the
+// run loop reports it as a divergence (the command's exit 3) and restores the step's start.
+TEST(RunLoop, NonFinitePositionIsADivergence) {
+  for (const char* scheme : {"imp-geometric", "rk4"}) {
+    impsph::RunConfig c;
+    c.scene.nx = 8;
+    c.integrator.scheme = scheme;
+    c.run.dt_control = impsph::DtControl::fixed;
+    c.output.out = "unused";
+    impsph::Assembly<double, 2> run(c);
+    run.particles[run.particles.x()[0]][5] = std::numeric_limits<double>::quiet_NaN();
+    try {
+      run.loop->step(run.dt);
+      ADD_FAILURE() << scheme << ": a NaN position was accepted";
+    } catch (const impsph::Diverged& e) {
+      EXPECT_FALSE(std::string(e.what()).empty());
+    }
+    EXPECT_EQ(run.loop->clock.step, 0) << scheme;
+  }
+}
+
+// The appended file: buffered rows, rollback of a step's rows, resume from a prefix (in the
+// same file and into another), a footer that stays last.
+TEST(AppendedFile, AppendRollbackResume) {
+  const fs::path d = scratch("appended");
+  fs::create_directories(d);
+  impsph::AppendedFile f("head\n", "END\n");
+  f.add("a\n");
+  f.create(d / "t");
+  EXPECT_EQ(slurp(d / "t"), "head\na\nEND\n");
+  f.commit();
+  f.add("b\n");
+  const auto len = f.length();
+  const auto sum = f.checksum();
+  f.commit();
+  f.add("partial\n");
+  f.rollback();
+  f.flush(true);
+  EXPECT_EQ(slurp(d / "t"), "head\na\nb\nEND\n");
+  f.add("c\n");
+  f.flush(false);
+  EXPECT_EQ(slurp(d / "t"), "head\na\nb\nc\nEND\n");
+  impsph::AppendedFile g("head\n", "END\n");
+  g.resume(d / "u", d / "t", len, sum);  // another file: the prefix is copied
+  EXPECT_EQ(slurp(d / "u"), "head\na\nb\nEND\n");
+  impsph::AppendedFile k("head\n", "END\n");
+  k.resume(d / "t", d / "t", len, sum);  // the same file: cut back
+  k.add("z\n");
+  k.flush(false);
+  EXPECT_EQ(slurp(d / "t"), "head\na\nb\nz\nEND\n");
+  const std::string all = "head\na\nb\nz\n";
+  EXPECT_EQ(k.checksum(), impsph::fnv1a(all.data(), all.size()));
+  impsph::AppendedFile bad("head\n", "END\n");
+  EXPECT_THROW(bad.resume(d / "v", d / "missing", len, sum), std::invalid_argument);
+  EXPECT_THROW(bad.resume(d / "v", d / "t", len, sum + 1), std::invalid_argument);
+  EXPECT_THROW(bad.resume(d / "v", d / "t", 1000, sum), std::invalid_argument);
+  fs::remove_all(d);
+}
+
+// Hostile files given to --restart: devices, FIFOs, directories, empty files, headers that
+// announce more than the file holds: each a clean exit 2, at once (no unbounded read, no block).
+TEST(Checkpoint, HostileFilesGiveCleanErrors) {
+  const fs::path d = scratch("hostile_files");
+  fs::create_directories(d / "adir");
+  ::mkfifo((d / "fifo").c_str(), 0644);
+  std::ofstream(d / "empty");
+  std::string big = valid_checkpoint();
+  const std::uint64_t huge = 1ull << 40;
+  std::memcpy(big.data() + 24, &huge, 8);
+  std::ofstream(d / "huge_header.impsph", std::ios::binary) << big;
+  const std::string v = valid_checkpoint();
+  std::ofstream(d / "padded.impsph", std::ios::binary) << v << std::string(1000, '\0');
+  const std::vector<std::pair<std::string, const char*>> cases = {
+      {"/dev/zero", "not a regular file"},       {"/dev/null", "not a regular file"},
+      {(d / "fifo").string(), "a FIFO"},         {(d / "adir").string(), "a directory"},
+      {(d / "empty").string(), "too short"},     {(d / "huge_header.impsph").string(), "announces"},
+      {(d / "padded.impsph").string(), "padded"}, {(d / "missing").string(), "cannot open"}};
+  for (const auto& [file, words] : cases) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const impsph::test::Result r =
+        impsph::test::run_impsph("run --restart " + file + " --quiet --out " + (d / "out").string(), "timeout 20 ");
+    EXPECT_EQ(r.code, 2) << file << ": " << r.output;
+    EXPECT_NE(r.output.find(words), std::string::npos) << file << ": " << r.output;
+    EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 10.0) << file;
+  }
+  fs::remove_all(d);
 }
 
 }  // namespace

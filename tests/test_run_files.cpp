@@ -1,0 +1,387 @@
+// A run's life in its output directory, as a demanding user meets it: the status in
+// summary.json on every exit path, signals, a second run on the same directory, an old run's
+// files, a full disk, temporaries of a killed run, checkpoints kept, tables continued.
+#include <signal.h>
+#include <sys/stat.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "run_impsph.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using impsph::test::Process;
+using impsph::test::Result;
+using impsph::test::scratch;
+using impsph::test::slurp;
+using impsph::test::spawn_impsph;
+using impsph::test::wait_for;
+using impsph::test::wait_until_contains;
+
+Result impsph(const std::string& args) { return impsph::test::run_impsph(args); }
+
+nlohmann::json summary(const fs::path& dir) { return nlohmann::json::parse(slurp(dir / "summary.json")); }
+
+std::size_t lines(const fs::path& p) {
+  std::ifstream f(p);
+  std::size_t n = 0;
+  for (std::string line; std::getline(f, line);) ++n;
+  return n;
+}
+
+std::vector<std::string> checkpoints(const fs::path& dir) {
+  std::vector<std::string> out;
+  for (const auto& e : fs::directory_iterator(dir))
+    if (e.path().extension() == ".impsph") out.push_back(e.path().filename().string());
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+// A step that never converges (tolerance 1e-300, up to 1e7 iterations): only a signal ends it.
+std::vector<std::string> endless(const fs::path& out) {
+  return {"run", "normal-impact", "--nx", "8", "--tol", "1e-300", "--max-iters", "10000000", "--dt-control", "fixed",
+          "--quiet", "--out", out.string()};
+}
+
+// While it runs the status is "running"; a signal in the middle of a step's fixed-point loop
+// acts within the iteration: the step is rolled back, everything is written, exit 130.
+void interrupt_with(int sig, const char* name) {
+  SCOPED_TRACE(name);
+  const fs::path out = scratch(std::string("signal_") + name);
+  const Process p = spawn_impsph(endless(out), out.string() + ".log");
+  ASSERT_GT(p.pid, 0);
+  ASSERT_TRUE(wait_until_contains(out / "summary.json", "\"running\"", 20)) << slurp(p.log);
+  EXPECT_EQ(summary(out)["status"], "running");
+  EXPECT_TRUE(summary(out)["exit_code"].is_null());
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));  // well inside step 1's iterations
+  const auto t0 = std::chrono::steady_clock::now();
+  kill(p.pid, sig);
+  const int code = wait_for(p, 10);
+  const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (code == -1) kill(p.pid, SIGKILL), wait_for(p, 5);
+  ASSERT_EQ(code, 130) << slurp(p.log);
+  EXPECT_LT(took, 3.0);  // acts within the iteration (a few ms here), not at the step's end
+  const auto j = summary(out);
+  EXPECT_EQ(j["status"], "interrupted");
+  EXPECT_EQ(j["exit_code"], 130);
+  EXPECT_EQ(j["steps"], 0);  // step 1 was rolled back
+  EXPECT_NE(j["message"].get<std::string>().find("rolled back to step 0"), std::string::npos) << j["message"];
+  EXPECT_EQ(lines(out / "energy.csv"), 2u);  // header and step 0: nothing of the rolled-back step
+  EXPECT_EQ(lines(out / "solver.csv"), 1u);
+  fs::remove_all(out);
+  fs::remove(p.log);
+}
+
+TEST(Signals, InterruptActsWithinTheFixedPointLoop) {
+  interrupt_with(SIGINT, "SIGINT");
+  interrupt_with(SIGTERM, "SIGTERM");
+  interrupt_with(SIGHUP, "SIGHUP");
+  interrupt_with(SIGPIPE, "SIGPIPE");
+}
+
+// An interrupted run with checkpoints saves its last completed step, and continuing from it
+// gives the tables of the uninterrupted run.
+TEST(Signals, InterruptedRunCanBeContinued) {
+  const fs::path out = scratch("interrupt_continue"), full = scratch("interrupt_full");
+  const std::vector<std::string> args = {"run", "normal-impact", "--nx", "8", "--cfl", "0.1", "--t-end", "1000",
+                                         "--progress-interval", "0", "--checkpoint-every",
+                                         "100000", "--quiet", "--out", out.string()};
+  const Process p = spawn_impsph(args, out.string() + ".log");
+  ASSERT_TRUE(wait_until_contains(out / "solver.csv", "\n5,", 20)) << slurp(p.log);
+  kill(p.pid, SIGINT);
+  ASSERT_EQ(wait_for(p, 10), 130) << slurp(p.log);
+  const long steps = summary(out)["steps"];
+  const auto cks = checkpoints(out);
+  ASSERT_EQ(cks.size(), 1u);
+  char name[64];
+  std::snprintf(name, sizeof name, "checkpoint_%06ld.impsph", steps);
+  EXPECT_EQ(cks[0], name);
+  // Continue to steps + 3, and compare with a run that went there at once.
+  Result r = impsph("run --restart " + (out / name).string() + " --steps " + std::to_string(steps + 3) + " --quiet");
+  ASSERT_EQ(r.code, 0) << r.output;
+  r = impsph("run normal-impact --nx 8 --cfl 0.1 --t-end 1000 --steps " +
+             std::to_string(steps + 3) + " --quiet --out " + full.string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(slurp(out / "energy.csv"), slurp(full / "energy.csv"));
+  EXPECT_EQ(slurp(out / "solver.csv"), slurp(full / "solver.csv"));
+  fs::remove_all(out);
+  fs::remove_all(full);
+  fs::remove(p.log);
+}
+
+// kill -9 leaves no chance to write: the summary still says "running" (with the pid), never ok.
+TEST(Signals, KilledRunIsNotReportedOk) {
+  const fs::path out = scratch("kill9");
+  const Process p = spawn_impsph(endless(out), out.string() + ".log");
+  ASSERT_TRUE(wait_until_contains(out / "summary.json", "\"running\"", 20)) << slurp(p.log);
+  kill(p.pid, SIGKILL);
+  EXPECT_EQ(wait_for(p, 10), -1000 - SIGKILL);
+  const auto j = summary(out);
+  EXPECT_EQ(j["status"], "running");
+  EXPECT_EQ(j["pid"], long(p.pid));
+  fs::remove_all(out);
+  fs::remove(p.log);
+}
+
+// A second run on a directory in use fails at once (exit 2), naming the other process, and
+// touches nothing of the first run's.
+TEST(OutputDirectory, SecondRunOnTheSameDirectoryIsRefused) {
+  const fs::path out = scratch("locked");
+  const Process p = spawn_impsph(endless(out), out.string() + ".log");
+  ASSERT_TRUE(wait_until_contains(out / "summary.json", "\"running\"", 20)) << slurp(p.log);
+  const std::string before = slurp(out / "energy.csv");
+  const auto t0 = std::chrono::steady_clock::now();
+  const Result r = impsph("run normal-impact --nx 8 --steps 2 --quiet --overwrite --out " + out.string());
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 5.0);
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("in use by another impsph run, pid " + std::to_string(p.pid)), std::string::npos) << r.output;
+  EXPECT_EQ(slurp(out / "energy.csv"), before);
+  EXPECT_EQ(summary(out)["status"], "running");
+  kill(p.pid, SIGTERM);
+  EXPECT_EQ(wait_for(p, 10), 130);
+  fs::remove_all(out);
+  fs::remove(p.log);
+}
+
+// A directory that holds another run's results is refused; --overwrite removes that run's files
+// (and only those) first.
+TEST(OutputDirectory, AnotherRunsResultsNeedOverwrite) {
+  const fs::path out = scratch("reuse");
+  Result r = impsph("run normal-impact --nx 8 --steps 4 --log-residuals --vtk-every 2 --checkpoint-every 2 --quiet --out " +
+                    out.string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  std::ofstream(out / "notes.txt") << "mine";
+  const std::string energy_before = slurp(out / "energy.csv");
+  r = impsph("run normal-impact --nx 8 --steps 3 --quiet --out " + out.string());
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("holds another run's results"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("--overwrite"), std::string::npos) << r.output;
+  EXPECT_EQ(slurp(out / "energy.csv"), energy_before);
+  r = impsph("run normal-impact --nx 8 --steps 3 --quiet --overwrite --out " + out.string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(summary(out)["steps"], 3);
+  EXPECT_FALSE(fs::exists(out / "residuals.csv"));
+  EXPECT_FALSE(fs::exists(out / "particles.pvd"));
+  EXPECT_FALSE(fs::exists(out / "vtk"));
+  EXPECT_TRUE(checkpoints(out).empty());
+  EXPECT_EQ(slurp(out / "notes.txt"), "mine");
+  fs::remove_all(out);
+}
+
+// A restart into its own directory continues it: the later checkpoints and snapshots of the
+// abandoned continuation go, the tables are cut back to the checkpoint and continue, and end
+// equal to the uninterrupted run's.
+TEST(OutputDirectory, RestartIntoItsOwnDirectoryContinues) {
+  const fs::path out = scratch("own"), ref = scratch("own_ref");
+  const std::string args = "normal-impact --nx 8 --steps 12 --log-residuals --vtk-every 3 --checkpoint-every 4 "
+                           "--keep-checkpoints 0 --quiet";
+  ASSERT_EQ(impsph("run " + args + " --out " + ref.string()).code, 0);
+  ASSERT_EQ(impsph("run " + args + " --out " + out.string()).code, 0);
+  // A run that went on (and wrote its files) past step 4 before being restarted from it.
+  Result r = impsph("run --restart " + (out / "checkpoint_000004.impsph").string() + " --steps 9 --quiet");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(checkpoints(out), (std::vector<std::string>{"checkpoint_000004.impsph", "checkpoint_000008.impsph"}));
+  EXPECT_FALSE(fs::exists(out / "vtk" / "particles_000012.vtp"));
+  EXPECT_EQ(summary(out)["steps"], 9);
+  r = impsph("run --restart " + (out / "checkpoint_000008.impsph").string() + " --steps 12 --quiet");
+  ASSERT_EQ(r.code, 0) << r.output;
+  for (const char* f : {"energy.csv", "solver.csv", "residuals.csv", "particles.pvd"})
+    EXPECT_EQ(slurp(out / f), slurp(ref / f)) << f;
+  fs::remove_all(out);
+  fs::remove_all(ref);
+}
+
+// A restart needs the checkpointed run's tables beside the checkpoint; without them, or with
+// them changed, it is refused (exit 2) before anything is written.
+TEST(OutputDirectory, RestartWithoutItsTablesIsRefused) {
+  const fs::path out = scratch("lonely"), elsewhere = scratch("lonely_ck"), again = scratch("lonely_again");
+  ASSERT_EQ(impsph("run normal-impact --nx 8 --steps 4 --checkpoint-every 2 --quiet --out " + out.string()).code, 0);
+  fs::create_directories(elsewhere);
+  fs::copy_file(out / "checkpoint_000002.impsph", elsewhere / "checkpoint_000002.impsph");
+  Result r = impsph("run --restart " + (elsewhere / "checkpoint_000002.impsph").string() + " --quiet --out " +
+                    again.string());
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("energy.csv"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(again / "summary.json"));
+  // A changed byte in the recorded part of the table.
+  std::string e = slurp(out / "energy.csv");
+  e[e.size() / 3] = e[e.size() / 3] == '1' ? '2' : '1';
+  std::ofstream(out / "energy.csv", std::ios::binary) << e;
+  const std::string summary_before = slurp(out / "summary.json");
+  r = impsph("run --restart " + (out / "checkpoint_000002.impsph").string() + " --quiet");
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("does not begin with"), std::string::npos) << r.output;
+  EXPECT_EQ(slurp(out / "summary.json"), summary_before);
+  fs::remove_all(out);
+  fs::remove_all(elsewhere);
+  fs::remove_all(again);
+}
+
+// --restart without --out continues beside the checkpoint, not in the current directory (nor
+// in a path read back from the checkpoint's JSON).
+TEST(OutputDirectory, RestartWithoutOutWritesBesideTheCheckpoint) {
+  const fs::path base = scratch("beside"), cwd = scratch("beside_cwd");
+  fs::create_directories(base);
+  fs::create_directories(cwd);
+  Result r = impsph::test::run_impsph("run normal-impact --nx 8 --steps 4 --checkpoint-every 2 --quiet --out run1", "cd " + base.string() + " && ");
+  ASSERT_EQ(r.code, 0) << r.output;
+  r = impsph::test::run_impsph("run --restart " + (base / "run1" / "checkpoint_000002.impsph").string() + " --steps 6 --quiet",
+                               "cd " + cwd.string() + " && ");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_TRUE(fs::is_empty(cwd));
+  EXPECT_EQ(summary(base / "run1")["steps"], 6);
+  fs::remove_all(base);
+  fs::remove_all(cwd);
+}
+
+// An --out that is not UTF-8 is a valid path: the run works, summary.json is valid JSON, and a
+// restart without --out continues in that very directory.
+TEST(OutputDirectory, NonUtf8Path) {
+  const fs::path base = scratch("utf8");
+  const fs::path out = base / "run\xff\xfe";
+  Result r = impsph("run normal-impact --nx 8 --steps 4 --checkpoint-every 2 --quiet --out '" + out.string() + "'");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(summary(out)["status"], "ok");
+  r = impsph("run --restart '" + (out / "checkpoint_000002.impsph").string() + "' --steps 6 --quiet");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(summary(out)["steps"], 6);
+  std::size_t dirs = 0;
+  for (const auto& e : fs::directory_iterator(base)) dirs += e.is_directory();
+  EXPECT_EQ(dirs, 1u);
+  fs::remove_all(base);
+}
+
+// Temporaries a killed run left behind (NAME.tmpPID) are removed when the directory is next
+// used.
+TEST(OutputDirectory, StaleTemporariesAreRemoved) {
+  const fs::path out = scratch("stale");
+  fs::create_directories(out / "vtk");
+  std::ofstream(out / "summary.json.tmp4242") << "{";
+  std::ofstream(out / "checkpoint_000010.impsph.tmp17") << "x";
+  std::ofstream(out / "vtk" / "particles_000002.vtp.tmp99") << "x";
+  std::ofstream(out / "keep.tmpfile") << "mine";
+  const Result r = impsph("run normal-impact --nx 8 --steps 2 --vtk-every 1 --quiet --out " + out.string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_FALSE(fs::exists(out / "summary.json.tmp4242"));
+  EXPECT_FALSE(fs::exists(out / "checkpoint_000010.impsph.tmp17"));
+  EXPECT_FALSE(fs::exists(out / "vtk" / "particles_000002.vtp.tmp99"));
+  EXPECT_TRUE(fs::exists(out / "keep.tmpfile"));
+  fs::remove_all(out);
+}
+
+// A write that fails in mid-run (here: a file size limit, as a full disk would) ends the run
+// with exit 1 and status failed, not ok; the tables hold whole rows only.
+TEST(OutputDirectory, FailedWriteIsReportedFailed) {
+  const fs::path out = scratch("full");
+  fs::create_directories(out);
+  const Result r = impsph::test::run_impsph(
+      "run normal-impact --nx 8 --cfl 0.5 --t-end 1000 --steps 2000 --progress-interval 0 --quiet --out " + out.string(),
+      "ulimit -f 64; trap '' XFSZ; ");
+  EXPECT_EQ(r.code, 1) << r.output;
+  EXPECT_NE(r.output.find("cannot write"), std::string::npos) << r.output;
+  const auto j = summary(out);
+  EXPECT_EQ(j["status"], "failed");
+  EXPECT_EQ(j["exit_code"], 1);
+  const std::string e = slurp(out / "energy.csv");
+  ASSERT_FALSE(e.empty());
+  EXPECT_EQ(e.back(), '\n');
+  fs::remove_all(out);
+}
+
+// The per-step output does not grow with the run: a checkpoint does not embed the tables (the
+// same size at step 20 as at step 60), and only the newest --keep-checkpoints are kept.
+TEST(OutputCost, CheckpointsDoNotGrowAndOnlyTheNewestAreKept) {
+  const fs::path all = scratch("keep_all"), some = scratch("keep_some");
+  Result r = impsph("run normal-impact --nx 8 --t-end 100 --steps 60 --log-residuals --vtk-every 1 --checkpoint-every 20 "
+                    "--keep-checkpoints 0 --quiet --out " + all.string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(checkpoints(all).size(), 3u);
+  EXPECT_EQ(fs::file_size(all / "checkpoint_000020.impsph"), fs::file_size(all / "checkpoint_000060.impsph"));
+  r = impsph("run normal-impact --nx 8 --steps 10 --checkpoint-every 1 --quiet --out " + some.string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(checkpoints(some), (std::vector<std::string>{"checkpoint_000008.impsph", "checkpoint_000009.impsph",
+                                                         "checkpoint_000010.impsph"}));
+  fs::remove_all(all);
+  fs::remove_all(some);
+}
+
+// Flushing every step (--progress-interval 0) writes the same tables as flushing at the end.
+TEST(OutputCost, FlushingEveryStepWritesTheSameTables) {
+  const fs::path a = scratch("flush_each"), b = scratch("flush_end");
+  const std::string args = "run normal-impact --nx 8 --t-end 100 --steps 30 --log-residuals --vtk-every 7 --quiet";
+  ASSERT_EQ(impsph(args + " --progress-interval 0 --out " + a.string()).code, 0);
+  ASSERT_EQ(impsph(args + " --progress-interval 1e9 --out " + b.string()).code, 0);
+  for (const char* f : {"energy.csv", "solver.csv", "residuals.csv", "particles.pvd"}) EXPECT_EQ(slurp(a / f), slurp(b / f)) << f;
+  EXPECT_EQ(lines(a / "energy.csv"), 32u);
+  fs::remove_all(a);
+  fs::remove_all(b);
+}
+
+// An adaptive run whose step was cut cannot run past --max-steps silently: it stops there with
+// status failed and says so.
+TEST(Limits, AdaptiveRunStopsAtMaxSteps) {
+  const fs::path out = scratch("adaptive_limit");
+  // At CFL 4 relaxation with alpha 0 fails and the step is cut to CFL 1 (or below): the 4 steps
+  // planned to t c0 = 1.6 become 16 or more.
+  const Result r = impsph("run normal-impact --nx 20 --cfl 4 --t-end 1.6 --max-iters 50 --dt-grow-after 100 "
+                          "--max-steps 8 --quiet --out " + out.string());
+  EXPECT_EQ(r.code, 1) << r.output;
+  EXPECT_NE(r.output.find("--max-steps 8"), std::string::npos) << r.output;
+  const auto j = summary(out);
+  EXPECT_EQ(j["status"], "failed");
+  EXPECT_EQ(j["steps"], 8);
+  fs::remove_all(out);
+}
+
+// Unconverged steps are reported on stderr and in summary.json, with --quiet too.
+TEST(Warnings, UnconvergedStepsAreAlwaysReported) {
+  const fs::path out = scratch("unconverged");
+  const Result r = impsph("run normal-impact --nx 8 --steps 3 --max-iters 2 --dt-control fixed --quiet --out " +
+                          out.string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("warning: 3 of 3 steps ended with an unconverged fixed point"), std::string::npos) << r.output;
+  const auto j = summary(out);
+  EXPECT_EQ(j["unconverged_steps"], 3);
+  EXPECT_EQ(j["first_unconverged_step"], 1);
+  ASSERT_FALSE(j["warnings"].empty());
+  fs::remove_all(out);
+}
+
+// More threads than cores: a warning (in summary.json too); far more: refused.
+TEST(Limits, ThreadsAboveTheCoresWarn) {
+  const fs::path out = scratch("threads");
+  const unsigned cores = std::max(1u, std::thread::hardware_concurrency());
+  const Result r = impsph("run normal-impact --nx 8 --steps 1 --quiet --threads " + std::to_string(cores + 1) +
+                          " --out " + out.string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("warning: --threads"), std::string::npos) << r.output;
+  EXPECT_NE(summary(out)["warnings"].dump().find("--threads"), std::string::npos);
+  fs::remove_all(out);
+}
+
+// A failed allocation names what needed the memory and how much.
+TEST(Limits, OutOfMemoryNamesTheAllocation) {
+#if defined(__SANITIZE_ADDRESS__)
+  const std::string env = "ASAN_OPTIONS=allocator_may_return_null=1:max_allocation_size_mb=256 ";
+#else
+  const std::string env = "ulimit -v 400000; ";
+#endif
+  const fs::path out = scratch("oom");
+  // 3D nx 400: 6.4e7 particles, 512 MB per field of doubles.
+  const Result r = impsph::test::run_impsph("run normal-impact --dim 3 --nx 400 --steps 1 --quiet --out " + out.string(), env);
+  EXPECT_EQ(r.code, 1) << r.output;
+  EXPECT_NE(r.output.find("out of memory for the particle"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("MiB"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(out / "summary.json"));
+  fs::remove_all(out);
+}
+
+}  // namespace
