@@ -127,7 +127,7 @@ class Simulation final : public RunObserver<Real, Dim>, public Persistent {
     if (!stop_requested && seconds_since(last_save_) >= cfg_.output.progress_interval) {
       last_save_ = std::chrono::steady_clock::now();
       flush_files(false);
-      save_summary();
+      save_summary(false);  // progress: no fsync (a crash still finds a whole file)
       progress();
     }
   }
@@ -323,7 +323,7 @@ class Simulation final : public RunObserver<Real, Dim>, public Persistent {
     prune_checkpoints(out_, step, cfg_.output.keep_checkpoints);
   }
 
-  void save_summary() {
+  void save_summary(bool sync = true) {
     const RunLoop<Real, Dim>& loop = *run_.loop;
     const Ledger& l = loop.ledger;
     const RunStats& st = loop.stats;
@@ -363,8 +363,8 @@ class Simulation final : public RunObserver<Real, Dim>, public Persistent {
                         {"max_momentum", l.momentum_scale > 0 ? l.max_momentum / l.momentum_scale : l.max_momentum},
                         {"simd_arch", simd_arch()},
                         {"threads", omp_get_max_threads()}};
-    write_file_atomic(out_ / "summary.json",
-                      j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) + "\n");
+    write_file_atomic(out_ / "summary.json", j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) + "\n",
+                      sync);
   }
 
   void progress() const {

@@ -16,13 +16,13 @@ namespace impsph {
 
 namespace fs = std::filesystem;
 
-void write_file_atomic(const fs::path& path, const std::string& content) {
+void write_file_atomic(const fs::path& path, const std::string& content, bool sync) {
   const fs::path tmp = path.string() + fmt::format(".tmp{}", ::getpid());
   std::FILE* f = std::fopen(tmp.c_str(), "wb");
   if (!f) throw std::runtime_error(fmt::format("cannot write {}: {}", tmp.string(), std::strerror(errno)));
   const bool wrote = std::fwrite(content.data(), 1, content.size(), f) == content.size();
   const int write_errno = errno;
-  const bool flushed = std::fflush(f) == 0 && ::fsync(::fileno(f)) == 0;
+  const bool flushed = std::fflush(f) == 0 && (!sync || ::fsync(::fileno(f)) == 0);
   const int flush_errno = errno;
   const bool closed = std::fclose(f) == 0;
   if (!wrote || !flushed || !closed) {

@@ -13,8 +13,10 @@
 
 namespace impsph {
 
-// Writes content to path atomically; throws std::runtime_error naming the path and the reason.
-void write_file_atomic(const std::filesystem::path& path, const std::string& content);
+// Writes content to path atomically (a temporary renamed into place; sync: fsync before the
+// rename, so it survives a power loss too); throws std::runtime_error naming the path and the
+// reason.
+void write_file_atomic(const std::filesystem::path& path, const std::string& content, bool sync = true);
 
 // Creates the directory if needed and checks that it is writable; throws std::runtime_error.
 void prepare_output_dir(const std::filesystem::path& dir);
