@@ -225,6 +225,21 @@ TEST(OutputDirectory, RestartWithoutItsTablesIsRefused) {
   fs::remove_all(again);
 }
 
+// A restart whose --steps or --t-end ends at or before the checkpoint would run nothing: exit 2,
+// and the directory is left as it was.
+TEST(OutputDirectory, RestartThatRunsNothingIsRefused) {
+  const fs::path out = scratch("nothing");
+  ASSERT_EQ(impsph("run normal-impact --nx 8 --steps 4 --checkpoint-every 2 --quiet --out " + out.string()).code, 0);
+  const std::string before = slurp(out / "summary.json");
+  for (const char* args : {"--steps 1", "--steps 2", "--t-end 0.1", "--t-end 0.5"}) {
+    const Result r = impsph("run --restart " + (out / "checkpoint_000004.impsph").string() + " --quiet " + args);
+    EXPECT_EQ(r.code, 2) << args << ": " << r.output;
+    EXPECT_NE(r.output.find("nothing to run: the run is at step 4"), std::string::npos) << args << ": " << r.output;
+  }
+  EXPECT_EQ(slurp(out / "summary.json"), before);
+  fs::remove_all(out);
+}
+
 // --restart without --out continues beside the checkpoint, not in the current directory (nor
 // in a path read back from the checkpoint's JSON).
 TEST(OutputDirectory, RestartWithoutOutWritesBesideTheCheckpoint) {
