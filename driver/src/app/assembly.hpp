@@ -45,8 +45,9 @@ struct Assembly {
     integrator = make_integrator<Real, Dim>(is, particles);
     dt = c.run.cfl * scene.h / scene.c0;
     t_end = c.run.t_end * scene.length / scene.c0;
-    loop = std::make_unique<RunLoop<Real, Dim>>(particles, *model, *integrator,
-                                                StepController(c.run, dt, scene.h / scene.c0));
+    StepController control(c.run, dt, scene.h / scene.c0);
+    if (is_implicit(c.integrator.scheme)) control.set_budget(c.integrator.tol, c.integrator.max_iters);
+    loop = std::make_unique<RunLoop<Real, Dim>>(particles, *model, *integrator, control);
   } catch (const OutOfMemory&) {
     throw;
   } catch (const std::bad_alloc&) {

@@ -61,6 +61,27 @@ class StepController {
         dt_(dt_max_) {}
 
   bool adaptive() const { return adaptive_; }
+
+  // The fixed-point budget of a step: tol on the residual, at most max_iters iterations.
+  void set_budget(double tol, int max_iters) {
+    tol_ = tol;
+    max_iters_ = max_iters;
+  }
+  // Whether an attempt is hopeless after iteration `it` with this residual: from the 9th
+  // iteration on, the best residual's recent rate of decrease, carried forward, would not reach
+  // tol within max_iters. An adaptive run then rejects it at once instead of spending the rest of
+  // the budget on a step that will be retried anyway.
+  bool hopeless(int it, double residual) {
+    if (it == 0) best_.clear();
+    best_.push_back(best_.empty() ? residual : std::min(best_.back(), residual));
+    constexpr int window = 4;
+    if (!adaptive_ || max_iters_ <= 0 || it < 8 || !(tol_ > 0)) return false;
+    const double now = best_.back(), before = best_[std::size_t(it - window)];
+    if (!(now > tol_) || !(before > 0)) return false;
+    const double rate = std::pow(now / before, 1.0 / window);
+    if (!(rate < 1)) return true;
+    return double(it) + std::log(tol_ / now) / std::log(rate) > double(max_iters_);
+  }
   // The next attempt's dt, at most cap (what is left to the end).
   double next(double cap) const { return adaptive_ && dt_ < cap ? dt_ : cap; }
 
@@ -103,6 +124,9 @@ class StepController {
 
  private:
   bool adaptive_ = false;
+  double tol_ = 0;
+  int max_iters_ = 0;
+  std::vector<double> best_;  // the best residual of the attempt after each iteration
   double dt_max_ = 0, dt_min_ = 0, unit_ = 1;
   long grow_after_ = 4;
   double dt_ = 0, sum_dt_ = 0, min_dt_ = 0;
@@ -143,6 +167,10 @@ class RunLoop {
     });
     integrator_.on_iteration = [this](int it, double r) {
       for (auto* o : observers_) o->on_iteration(clock.step + 1, it, r);
+      if (control.hopeless(it, r))
+        throw Diverged(fmt::format("the fixed point would not converge within --max-iters (residual {:.3g} after {} "
+                                   "iterations, falling too slowly)",
+                                   r, it + 1));
     };
   }
   RunLoop(const RunLoop&) = delete;
