@@ -68,9 +68,10 @@ class StepController {
     max_iters_ = max_iters;
   }
   // Whether an attempt is hopeless after iteration `it` with this residual: from the 9th
-  // iteration on, the best residual's recent rate of decrease, carried forward, would not reach
-  // tol within max_iters. An adaptive run then rejects it at once instead of spending the rest of
-  // the budget on a step that will be retried anyway.
+  // iteration on, the best residual's rate of decrease over the last four iterations, carried
+  // forward, would need more than twice max_iters to reach tol (twice: Anderson's and Newton's
+  // rates vary, and a wrong verdict costs a retry at half the step). An adaptive run then rejects
+  // the attempt at once instead of spending the rest of the budget on a step it would retry.
   bool hopeless(int it, double residual) {
     if (it == 0) best_.clear();
     best_.push_back(best_.empty() ? residual : std::min(best_.back(), residual));
@@ -80,7 +81,7 @@ class StepController {
     if (!(now > tol_) || !(before > 0)) return false;
     const double rate = std::pow(now / before, 1.0 / window);
     if (!(rate < 1)) return true;
-    return double(it) + std::log(tol_ / now) / std::log(rate) > double(max_iters_);
+    return double(it) + std::log(tol_ / now) / std::log(rate) > 2.0 * double(max_iters_);
   }
   // The next attempt's dt, at most cap (what is left to the end).
   double next(double cap) const { return adaptive_ && dt_ < cap ? dt_ : cap; }
