@@ -5,22 +5,12 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 
-add_library(impsph_driver STATIC
-  src/options/options.cpp
-  src/model/model.cpp
-  src/scenes/registry.cpp
-  src/scenes/normal_impact.cpp
-  src/solvers/registry.cpp
-  src/solvers/relaxation.cpp
-  src/solvers/anderson.cpp
-  src/integrators/registry.cpp
-  src/integrators/imp.cpp
-  src/integrators/explicit.cpp
-  src/io/output.cpp
-  src/io/checkpoint.cpp
-  src/app/run_config.cpp
-  src/app/cli.cpp
-  src/app/simulation.cpp)
+# Every source under src/ but the command's main(): a new scene, solver or integrator is its file
+# and its registry line (docs/architecture.md), with nothing to list here.
+file(GLOB_RECURSE impsph_driver_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+list(REMOVE_ITEM impsph_driver_sources ${CMAKE_CURRENT_SOURCE_DIR}/src/app/main.cpp)
+list(SORT impsph_driver_sources)
+add_library(impsph_driver STATIC ${impsph_driver_sources})
 target_include_directories(impsph_driver PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(impsph_driver PUBLIC impsph::kernels fmt::fmt nlohmann_json::nlohmann_json Eigen3::Eigen
                                     CLI11::CLI11)
