@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "app/assembly.hpp"
@@ -17,11 +18,13 @@ struct RunStats {
   long unconverged = 0;
   long steps = 0;
   long sweeps = 0;
+  long sorts = 0;
 };
 
 template <class Real, int Dim>
 struct TestRun : Assembly<Real, Dim>, RunObserver<Real, Dim> {
   explicit TestRun(const RunConfig& c) : Assembly<Real, Dim>(c) { this->loop->observe(this); }
+  TestRun(const RunConfig& c, Scene s) : Assembly<Real, Dim>(c, std::move(s)) { this->loop->observe(this); }
 
   // `steps` steps of the scene's dt; statistics over these steps.
   RunStats advance(long steps) {
@@ -37,6 +40,7 @@ struct TestRun : Assembly<Real, Dim>, RunObserver<Real, Dim> {
     st.max_momentum = std::max(st.max_momentum, loop.momentum() / l.momentum_scale);
     st.unconverged += r.converged ? 0 : 1;
     st.sweeps += r.sweeps;
+    st.sorts += r.sorts;
     ++st.steps;
   }
 

@@ -3,6 +3,10 @@
 // and the run loop over them. The command line, the tests and the benchmarks all build runs here.
 #include <cmath>
 #include <memory>
+#include <stdexcept>
+#include <utility>
+
+#include <fmt/format.h>
 
 #include "app/run_config.hpp"
 #include "run/run_loop.hpp"
@@ -11,9 +15,9 @@ namespace impsph {
 
 template <class Real, int Dim>
 struct Assembly {
-  explicit Assembly(const RunConfig& c)
-      : config(c), scene(make_scene(c.scene)), particles(scene.count) {
-    fill_particles();
+  explicit Assembly(const RunConfig& c) : Assembly(c, make_scene(c.scene)) {}
+  // A run of a scene made elsewhere (tests: scenes that are not in the registry).
+  Assembly(const RunConfig& c, Scene s) : config(c), scene(std::move(s)), particles(scene.count) {
     ModelSpec spec;
     spec.eos.settings = c.model;
     spec.eos.c0 = scene.c0;
@@ -21,6 +25,7 @@ struct Assembly {
     spec.h = scene.h;
     spec.terms = scene.terms;
     model = make_model<Real, Dim>(spec);
+    fill_particles();
     const double e0 = model->energies(particles).total();
     IntegratorSpec is;
     is.model = spec;
@@ -56,18 +61,24 @@ struct Assembly {
   double dt = 0, t_end = 0;  // in time
 
  private:
+  // The scene's particles; a density given by its pressure comes from the model's EOS.
   void fill_particles() {
     const auto x = particles[particles.x()], u = particles[particles.u()];
     Real* rho = particles[particles.rho()];
     Real* m = particles[particles.m()];
     for (std::size_t q = 0; q < scene.count; ++q) {
       const ParticleInit p = scene.particle(q);
+      const double density = p.rho > 0 ? p.rho : model->density(p.p);
+      if (!(density > 0) || !std::isfinite(density))
+        throw std::invalid_argument(fmt::format("{}: the pressure {:g} of particle {} has no density under the {} "
+                                                "EOS (a smaller --mach?)",
+                                                config.scene.name, p.p, q, config.model.eos));
       for (int d = 0; d < Dim; ++d) {
         x[d][q] = Real(p.x[std::size_t(d)]);
         u[d][q] = Real(p.u[std::size_t(d)]);
       }
-      rho[q] = Real(p.rho);
-      m[q] = Real(p.m);
+      rho[q] = Real(density);
+      m[q] = Real(density * p.volume);
     }
   }
 };

@@ -84,6 +84,16 @@ Command parse_command_line(int argc, const char* const* argv, std::ostream& out,
       return cmd;
     }
     if (!scene_given) throw CLI::RequiredError("scene (or --restart FILE)");
+    // With every value set: options given with others they do not apply to (e.g. one scene's
+    // option with another scene). A restart refuses them anyway, as not restartable.
+    for (const auto& [row, opt] : bound) {
+      if (opt->count() == 0) continue;
+      try {
+        options::validate_given(*row, cmd.config);
+      } catch (const std::invalid_argument& e) {
+        throw CLI::ValidationError(e.what());
+      }
+    }
     if (cmd.config.output.out.empty()) throw CLI::RequiredError("--out");
     cmd.kind = Command::Kind::run;
   } catch (const CLI::ParseError& e) {

@@ -72,6 +72,7 @@ const options::Row<RunConfig>* find_option(const std::string& name) {
 
 void validate(const RunConfig& c) {
   options::validate(all_options(), c);
+  make_scene(c.scene);  // the scene checks the parameters it cannot set up
   if (c.output.out.empty()) throw std::invalid_argument("--out DIR is required");
   if (!is_implicit(c.integrator.scheme) && c.solver.solver != "relax")
     throw std::invalid_argument(fmt::format("--solver applies to the IMP schemes, not {}", c.integrator.scheme));

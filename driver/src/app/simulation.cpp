@@ -40,15 +40,18 @@ class Simulation final : public RunObserver<Real, Dim>, public Persistent {
         total_steps_(run_.total_steps()),
         energy_(run_.scene.c0, run_.scene.length),
         residuals_(cfg.output.log_residuals),
+        errors_(run_.scene.exact, run_.scene.c0, run_.scene.length),
         vtk_(out_, cfg.output.vtk_every, total_steps_),
         state_(*run_.loop) {
     RunLoop<Real, Dim>& loop = *run_.loop;
-    for (RunObserver<Real, Dim>* o : std::initializer_list<RunObserver<Real, Dim>*>{&energy_, &solver_, &residuals_, &vtk_, this})
+    for (RunObserver<Real, Dim>* o :
+         std::initializer_list<RunObserver<Real, Dim>*>{&energy_, &solver_, &residuals_, &errors_, &vtk_, this})
       loop.observe(o);
     if (ck) {
       for (Persistent* p : parts()) p->restore(*ck);
     } else {
       energy_.start(loop);
+      errors_.start(loop);
     }
   }
 
@@ -109,7 +112,7 @@ class Simulation final : public RunObserver<Real, Dim>, public Persistent {
   void restore(const CheckpointReader& r) override { wall_before_ = r.array<double>("wall_s", 1)[0]; }
 
  private:
-  std::vector<Persistent*> parts() { return {&state_, &energy_, &solver_, &residuals_, &vtk_, this}; }
+  std::vector<Persistent*> parts() { return {&state_, &energy_, &solver_, &residuals_, &errors_, &vtk_, this}; }
 
   void write_checkpoint() {
     CheckpointWriter w(sizeof(Real), Dim);
@@ -123,6 +126,7 @@ class Simulation final : public RunObserver<Real, Dim>, public Persistent {
     energy_.write(out_);
     solver_.write(out_);
     if (residuals_.enabled()) residuals_.write(out_);
+    if (errors_.enabled()) errors_.write(out_);
     const Ledger& l = loop.ledger;
     const RunStats& st = loop.stats;
     const double es = l.energy_scale();
@@ -197,6 +201,7 @@ class Simulation final : public RunObserver<Real, Dim>, public Persistent {
   EnergyTable<Real, Dim> energy_;
   SolverTable<Real, Dim> solver_;
   ResidualLog<Real, Dim> residuals_;
+  ErrorTable<Real, Dim> errors_;
   VtkSeries<Real, Dim> vtk_;
   RunState<Real, Dim> state_;
   std::string status_ = "ok", message_;

@@ -4,6 +4,7 @@
 //   energy.csv     one row per step (and step 0): the state energy, the integrated energy, powers
 //   solver.csv     one row per step: iterations, sweeps, residuals, convergence, solver counts
 //   residuals.csv  every fixed-point iteration's residual (--log-residuals)
+//   error.csv      one row per step (and step 0): errors against the scene's exact solution
 //   particles.pvd + vtk/particles_NNNNNN.vtp   snapshots (--vtk-every)
 //
 // Everything a restart must continue with is a Persistent part: the run loop's clock, ledger,
@@ -19,6 +20,7 @@
 #include "io/checkpoint.hpp"
 #include "io/output.hpp"
 #include "run/run_loop.hpp"
+#include "scenes/scene.hpp"
 
 namespace impsph {
 
@@ -35,6 +37,7 @@ inline constexpr const char* energy_header = "step,t,t_c0,dt,Ek,Ec,E,Ek_int,Ec_i
 inline constexpr const char* solver_header =
     "step,iters,sweeps,residual,residual_max,residual_power,converged,relax_factor,sorts,restarts,backtracks";
 inline constexpr const char* residual_header = "step,iter,residual";
+inline constexpr const char* error_header = "step,t,t_c0,u_l2,rho_l2";
 
 // A table of the run, kept in memory, saved whole, checkpointed under its file name.
 class Table : public Persistent {
@@ -96,6 +99,61 @@ class ResidualLog final : public Table, public RunObserver<Real, Dim> {
 
  private:
   bool enabled_;
+};
+
+// The relative L2 errors of the velocity and the density against an exact solution at time t:
+// the mass-weighted RMS of the differences at the particles' positions, over the solution's
+// scales. Summed in a fixed order (reduce.hpp): the same bits on any thread count.
+template <class Real, int Dim>
+std::array<double, 2> solution_errors(const Particles<Real, Dim>& P, const Model<Real, Dim>& model,
+                                      const ExactSolution& exact, double t) {
+  const auto x = P[P.x()], u = P[P.u()];
+  const Real *rho = P[P.rho()], *m = P[P.m()];
+  const auto s = deterministic_sums<3>(P.size(), [&](std::size_t i) {
+    std::array<double, 3> xi{};
+    for (int d = 0; d < Dim; ++d) xi[std::size_t(d)] = double(x[d][i]);
+    const PointState e = exact.at(xi, t);
+    double du2 = 0;
+    for (int d = 0; d < Dim; ++d) {
+      const double du = double(u[d][i]) - e.u[std::size_t(d)];
+      du2 += du * du;
+    }
+    const double dr = double(rho[i]) - (e.rho > 0 ? e.rho : model.density(e.p));
+    return std::array<double, 3>{double(m[i]) * du2, double(m[i]) * dr * dr, double(m[i])};
+  });
+  return {std::sqrt(s[0] / s[2]) / exact.u_scale, std::sqrt(s[1] / s[2]) / exact.rho_scale};
+}
+
+// error.csv: after every step (and step 0) the errors against the scene's exact solution. A
+// scene without one writes no file and checkpoints nothing for it.
+template <class Real, int Dim>
+class ErrorTable final : public Table, public RunObserver<Real, Dim> {
+ public:
+  ErrorTable(ExactSolution exact, double c0, double length)
+      : Table("error.csv", error_header), exact_(std::move(exact)), c0_(c0), length_(length) {}
+  bool enabled() const { return bool(exact_); }
+  // The row of step 0 (a fresh run).
+  void start(const RunLoop<Real, Dim>& loop) {
+    if (enabled()) row(loop);
+  }
+  void on_step(const RunLoop<Real, Dim>& loop, const StepReport&, double) override {
+    if (enabled()) row(loop);
+  }
+  void save(CheckpointWriter& w) const override {
+    if (enabled()) Table::save(w);
+  }
+  void restore(const CheckpointReader& r) override {
+    if (enabled()) Table::restore(r);
+  }
+
+ private:
+  void row(const RunLoop<Real, Dim>& loop) {
+    const double t = loop.clock.t;
+    const auto e = solution_errors(loop.particles(), loop.model(), exact_, t);
+    add_row(fmt::format("{},{:.17g},{:.17g},{:.9e},{:.9e}", loop.clock.step, t, t * c0_ / length_, e[0], e[1]));
+  }
+  ExactSolution exact_;
+  double c0_, length_;
 };
 
 // VTK snapshots every `every` steps and at the last step, listed in particles.pvd.

@@ -2,6 +2,7 @@
 // The equations of state, picked by name (--eos). Each is a struct template over Real in eos/
 // with a name, a constructor from EosParams, and, written for a Real or an xsimd batch T:
 //   T pressure(T rho)
+//   double density(double p)                               the inverse of pressure (NaN if none)
 //   double specific_energy(double rho)                     e_c = int p / rho^2, zero at rho0
 //   T energy_consistent_pressure(T rho_a, T rho_b)         rho_a rho_b (e_c(b) - e_c(a)) / (b - a)
 // The last is removable-singular at rho_a = rho_b and must be evaluated without cancellation.

@@ -118,6 +118,8 @@ class Model {
   virtual ~Model() = default;
   virtual Energies energies(const Particles<Real, Dim>& P) const = 0;
   virtual Real pressure(Real rho) const = 0;
+  // The EOS's density at pressure p (NaN where there is none).
+  virtual double density(double p) const = 0;
   virtual double sound_speed() const = 0;
   virtual double reference_density() const = 0;
 };
@@ -138,6 +140,7 @@ class ModelOf final : public Model<Real, Dim> {
     return {s[0], s[1]};
   }
   Real pressure(Real rho) const override { return m_.eos.pressure(rho); }
+  double density(double p) const override { return m_.eos.density(p); }
   double sound_speed() const override { return m_.sound_speed(); }
   double reference_density() const override { return m_.reference_density(); }
 

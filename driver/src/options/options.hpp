@@ -51,6 +51,8 @@ struct Row {
   std::function<Value(const S&)> get;
   std::function<void(S&, const Value&)> set;
   std::vector<std::function<std::string(const S&)>> checks;  // each: "" or what is wrong
+  // Checks of an option set explicitly only (e.g. one scene's option given with another scene).
+  std::vector<std::function<std::string(const S&)>> given_checks;
 
   std::string flag() const { return positional ? name : "--" + name; }
   std::string key() const {
@@ -72,6 +74,11 @@ struct Row {
   // A check on the whole struct, for rules that involve other options; message() says what is wrong.
   Row& check(std::function<bool(const S&)> ok, std::function<std::string(const S&)> message) {
     checks.push_back([ok, message](const S& s) { return ok(s) ? std::string() : message(s); });
+    return *this;
+  }
+  // A check that applies when the option is given explicitly: message() is "" or what is wrong.
+  Row& when_given(std::function<std::string(const S&)> message) {
+    given_checks.push_back(std::move(message));
     return *this;
   }
   Row& restartable() {
@@ -170,6 +177,8 @@ Table<Root> bind(const Table<S>& rows, S Root::*sub) {
     b.get = [g = r.get, sub](const Root& root) { return g(root.*sub); };
     b.set = [s = r.set, sub](Root& root, const Value& v) { s(root.*sub, v); };
     for (const auto& c : r.checks) b.checks.push_back([c, sub](const Root& root) { return c(root.*sub); });
+    for (const auto& c : r.given_checks)
+      b.given_checks.push_back([c, sub](const Root& root) { return c(root.*sub); });
     out.push_back(std::move(b));
   }
   return out;
@@ -198,6 +207,15 @@ void validate(const Table<S>& rows, const S& s) {
       const std::string why = c(s);
       if (!why.empty()) throw std::invalid_argument(why);
     }
+}
+
+// The checks of a row that was given explicitly; throws std::invalid_argument with the first failure.
+template <class S>
+void validate_given(const Row<S>& r, const S& s) {
+  for (const auto& c : r.given_checks) {
+    const std::string why = c(s);
+    if (!why.empty()) throw std::invalid_argument(why);
+  }
 }
 
 }  // namespace impsph::options

@@ -1,5 +1,6 @@
 #pragma once
-// The scenes' options. A scene with a parameter of its own adds its member and its row here.
+// The scenes' options. A scene with a parameter of its own adds its member and its row here (and
+// names it among its own options in scenes/registry.cpp, so that other scenes refuse it).
 #include <cmath>
 #include <string>
 #include <vector>
@@ -13,12 +14,15 @@ namespace impsph {
 struct SceneParams {
   std::string name = "normal-impact";
   int dim = 2;
-  int nx = 20;        // particles across the box
-  double hdx = 2.0;   // h / dx
-  double mach = 0.1;  // U / c0
+  int nx = 20;              // particles across the box
+  double hdx = 2.0;         // h / dx
+  double mach = 0.1;        // U / c0
 };
 
 std::vector<std::string> scene_names();
+// "" if the scene p.name may take the option (it owns it, or no scene does); otherwise the
+// message that names the scenes it applies to.
+std::string scene_option_error(const SceneParams& p, const std::string& option);
 
 inline const options::Table<SceneParams>& scene_options() {
   using S = SceneParams;
@@ -29,8 +33,8 @@ inline const options::Table<SceneParams>& scene_options() {
     t.push_back(scene);
     t.push_back(options::number("dim", &S::dim, "dimension").require<long long>([](long long v) { return v == 2 || v == 3; },
                                                                                    "be 2 or 3"));
-    t.push_back(options::number("nx", &S::nx, "particles across the box (even)")
-                    .require<long long>([](long long v) { return v >= 2 && v % 2 == 0; }, "be even and >= 2")
+    t.push_back(options::number("nx", &S::nx, "particles across the box (normal-impact: even)")
+                    .require<long long>([](long long v) { return v >= 2; }, "be >= 2")
                     .check([](const S& s) { return std::pow(double(s.nx), s.dim) < 2e9; },
                            [](const S& s) {
                              return fmt::format("--nx {} in {}D gives {:.3g} particles, more than impsph indexes (2e9)",

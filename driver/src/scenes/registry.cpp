@@ -8,7 +8,7 @@ Scene normal_impact(const SceneParams&);
 
 const std::vector<SceneEntry>& scenes() {
   static const std::vector<SceneEntry> list = {
-      {"normal-impact", "two halves of a square of fluid hitting each other head on", normal_impact},
+      {"normal-impact", "two halves of a square of fluid hitting each other head on", normal_impact, {}},
   };
   return list;
 }
@@ -23,6 +23,18 @@ Scene make_scene(const SceneParams& p) {
   for (const auto& s : scenes())
     if (p.name == s.name) return s.make(p);
   throw std::invalid_argument("unknown scene '" + p.name + "'");
+}
+
+std::string scene_option_error(const SceneParams& p, const std::string& option) {
+  std::string owners;
+  for (const auto& s : scenes())
+    for (const auto& o : s.own_options)
+      if (o == option) {
+        if (p.name == s.name) return "";
+        owners += (owners.empty() ? "" : ", ") + std::string(s.name);
+      }
+  if (owners.empty()) return "";
+  return "--" + option + " applies to the scene " + owners + ", not " + p.name;
 }
 
 }  // namespace impsph
