@@ -32,6 +32,7 @@ struct Assembly {
     is.integrator = c.integrator;
     is.solver = c.solver;
     is.neighbours = c.neighbours;
+    is.neighbours.domain = scene.domain;
     is.energy_scale = e0 > 0 ? e0 : 1.0;
     integrator = make_integrator<Real, Dim>(is, particles);
     loop = std::make_unique<RunLoop<Real, Dim>>(particles, *model, *integrator);

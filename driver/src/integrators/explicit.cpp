@@ -18,7 +18,7 @@ class ExplicitIntegrator : public Integrator<typename M::real_type, M::dim> {
 
   ExplicitIntegrator(const M& model, const IntegratorSpec& spec, Particles<Real, Dim>& P)
       : model_(model), nb_(model.kernel.support, spec.model.h, spec.neighbours) {
-    xs_ = P.add_vector("stage.x", Keep::scratch);
+    xs_ = P.add_vector("stage.x", Keep::scratch, /*position=*/true);
     us_ = P.add_vector("stage.u", Keep::scratch);
     rhos_ = P.add("stage.rho", Keep::scratch);
     a_ = P.add_vector("stage.a", Keep::scratch);

@@ -47,7 +47,7 @@ class ImpIntegrator final : public Integrator<typename M::real_type, M::dim> {
     d_ = P.add("imp.d", Keep::carried);
     a_star_ = P.add_vector("imp.a_star", Keep::scratch);
     d_star_ = P.add("imp.d_star", Keep::scratch);
-    x_mid_ = P.add_vector("imp.x_mid", Keep::scratch);
+    x_mid_ = P.add_vector("imp.x_mid", Keep::scratch, /*position=*/true);
     u_mid_ = P.add_vector("imp.u_mid", Keep::scratch);
     rho_mid_ = P.add("imp.rho_mid", Keep::scratch);
     p_mid_ = P.add("imp.p_mid", Keep::scratch);

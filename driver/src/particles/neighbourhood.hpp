@@ -7,9 +7,20 @@
 // bit-identical); later only when a particle moved more than skin/2 since the last sort (or
 // always, for testing). A sort hands its cell order to the particles, which apply it to every
 // field at once.
+//
+// Periodic axes: the sweep's image shifts assume the frame of the last sort, so positions must
+// stay continuous between sorts and are wrapped only at a sort, and consistently: the whole
+// periods that bring xs into the box are subtracted from every position field of that particle
+// (the state's x and every field registered as positions), not from xs alone. Every step starts
+// with a sort, so the state is wrapped once a step and is at most a step's motion out of the box.
 #include <array>
+#include <cmath>
 #include <memory>
+#include <stdexcept>
 #include <string>
+#include <vector>
+
+#include <fmt/format.h>
 
 #include "impsph/cell_list.hpp"
 #include "impsph/operators.hpp"
@@ -22,10 +33,25 @@ template <class Real, int Dim>
 class Neighbourhood {
  public:
   // radius: the kernel's support; h: the unit of the skin.
+  // Throws std::invalid_argument for a periodic box too small for the search (a pair would meet
+  // more than one image).
   Neighbourhood(Real radius, double h, const NeighbourSettings& s) : rebuild_(s.rebuild) {
     options_.radius = radius;
     options_.skin = Real(s.skin * h);
     options_.cells_per_radius = s.cells_per_radius;
+    for (int d = 0; d < Dim; ++d) {
+      options_.boundary[d] = s.domain.boundary[std::size_t(d)];
+      options_.lo[d] = Real(s.domain.lo[std::size_t(d)]);
+      options_.hi[d] = Real(s.domain.hi[std::size_t(d)]);
+      const double length = s.domain.hi[std::size_t(d)] - s.domain.lo[std::size_t(d)];
+      const double search = double(radius) + s.skin * h;
+      if (s.domain.periodic(d) && !(length >= 2 * search))
+        throw std::invalid_argument(fmt::format(
+            "the periodic box ({:g} along axis {}) is shorter than twice the kernel support plus the skin "
+            "({:g}): use a larger --nx, or a smaller --hdx or --skin",
+            length, d, 2 * search));
+    }
+    cells_ = std::make_unique<CellList<Real, Dim>>(options_);
   }
 
   void start_step() { step_started_ = true; }
@@ -33,11 +59,12 @@ class Neighbourhood {
   // Makes the cell list valid for the positions xs; returns true if it sorted.
   bool prepare(Particles<Real, Dim>& P, const VectorId<Dim>& xs) {
     const auto xp = const_positions(P, xs);
-    const bool need = !cells_ || step_started_ || rebuild_ == Rebuild::always || !cells_->still_valid(xp);
+    const bool need = !sorted_ || step_started_ || rebuild_ == Rebuild::always || !cells_->still_valid(xp);
     step_started_ = false;
     if (!need) return false;
-    if (!cells_) cells_ = std::make_unique<CellList<Real, Dim>>(options_);
+    wrap(P, xs);
     P.apply(cells_->build(xp, P.size(), P.size()));
+    sorted_ = true;
     ++sorts_;
     return true;
   }
@@ -70,9 +97,43 @@ class Neighbourhood {
     return P[xs];
   }
 
+  // On periodic axes, subtracts from every position field of particle i the whole periods that
+  // bring xs_i into [lo, hi). Where rounding leaves xs_i an ulp below lo, only xs_i moves to lo
+  // (the fields then differ by that ulp, never by a period). Non-finite positions are left for
+  // build() to report.
+  void wrap(Particles<Real, Dim>& P, const VectorId<Dim>& xs) const {
+    bool any = false;
+    for (int d = 0; d < Dim; ++d) any = any || options_.boundary[d] == Boundary::periodic;
+    if (!any) return;
+    bool registered = false;
+    for (const VectorId<Dim>& v : P.positions()) registered = registered || v[0].index == xs[0].index;
+    if (!registered)
+      throw std::logic_error("the neighbour search sorts on a field not registered as positions");
+    const long long n = (long long)P.size();
+    for (int d = 0; d < Dim; ++d) {
+      if (options_.boundary[d] != Boundary::periodic) continue;
+      const Real lo = options_.lo[d], hi = options_.hi[d], length = hi - lo;
+      Real* s = P[xs[d]];
+      std::vector<Real*> others;
+      for (const VectorId<Dim>& v : P.positions())
+        if (v[d].index != xs[d].index) others.push_back(P[v[d]]);
+#pragma omp parallel for schedule(static)
+      for (long long i = 0; i < n; ++i) {
+        const Real xi = s[i];
+        if (!(xi < lo || xi >= hi) || !std::isfinite(xi)) continue;
+        Real shift = length * std::floor((xi - lo) / length);
+        if (xi - shift >= hi) shift += length;  // the quotient rounded down at the seam
+        for (Real* f : others) f[i] -= shift;
+        const Real w = xi - shift;
+        s[i] = w < lo ? lo : w;
+      }
+    }
+  }
+
   CellListOptions<Real, Dim> options_;
   Rebuild rebuild_;
   std::unique_ptr<CellList<Real, Dim>> cells_;
+  bool sorted_ = false;
   bool step_started_ = true;
   long sweeps_ = 0, sorts_ = 0;
 };

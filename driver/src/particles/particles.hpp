@@ -6,7 +6,9 @@
 // Modules keep handles, never pointers: they look their arrays up at every call, so when the
 // neighbour search reorders the particles, apply() permutes every field in one place and nothing
 // is left pointing at stale data. Fields marked carried are what the next step depends on; the
-// checkpoint saves exactly those (by name), so nothing is listed twice.
+// checkpoint saves exactly those (by name), so nothing is listed twice. Vector fields registered
+// as positions (the state's x, a mid-point or stage copy) are the ones a periodic wrap shifts
+// together (Neighbourhood::prepare).
 #include <array>
 #include <cstddef>
 #include <cstdint>
@@ -51,7 +53,7 @@ class Particles final : public FieldStore<Real> {
   };
 
   explicit Particles(std::size_t n = 0) : n_(n), id_(n) {
-    for (int d = 0; d < Dim; ++d) x_[d] = add("x" + std::to_string(d), Keep::carried);
+    x_ = add_vector("x", Keep::carried, /*position=*/true);
     for (int d = 0; d < Dim; ++d) u_[d] = add("u" + std::to_string(d), Keep::carried);
     rho_ = add("rho", Keep::carried);
     m_ = add("m", Keep::carried);
@@ -66,11 +68,15 @@ class Particles final : public FieldStore<Real> {
     fields_.push_back({name, keep, AlignedVector<Real>(n_, Real(0))});
     return FieldId{int(fields_.size()) - 1};
   }
-  VectorId<Dim> add_vector(const std::string& name, Keep keep) {
+  // position: the field holds positions (shifted with x when a periodic axis wraps).
+  VectorId<Dim> add_vector(const std::string& name, Keep keep, bool position = false) {
     VectorId<Dim> v;
     for (int d = 0; d < Dim; ++d) v[d] = add(name + std::to_string(d), keep);
+    if (position) positions_.push_back(v);
     return v;
   }
+  // Every vector field registered as positions, the state's x first.
+  const std::vector<VectorId<Dim>>& positions() const { return positions_; }
 
   Real* data(FieldId f) override { return fields_[std::size_t(f.index)].values.data(); }
   const Real* data(FieldId f) const { return fields_[std::size_t(f.index)].values.data(); }
@@ -123,6 +129,7 @@ class Particles final : public FieldStore<Real> {
   std::size_t n_;
   std::vector<Field> fields_;
   std::vector<std::uint32_t> id_;
+  std::vector<VectorId<Dim>> positions_;
   VectorId<Dim> x_, u_;
   FieldId rho_, m_;
   AlignedVector<Real> tmp_;

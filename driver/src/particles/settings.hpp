@@ -1,15 +1,27 @@
 #pragma once
-// The neighbour search's options.
+// The neighbour search's options, and the domain it searches in.
+#include <array>
+
+#include "impsph/cell_list.hpp"
 #include "options/options.hpp"
 
 namespace impsph {
 
 enum class Rebuild { automatic, always };
 
+// The boundaries of the domain per axis (open by default) and the box of the periodic ones: the
+// scene's, not an option (the assembly copies the scene's here).
+struct Domain {
+  std::array<Boundary, 3> boundary{};
+  std::array<double, 3> lo{}, hi{};
+  bool periodic(int axis) const { return boundary[std::size_t(axis)] == Boundary::periodic; }
+};
+
 struct NeighbourSettings {
   double skin = 0.25;  // in units of h
   int cells_per_radius = 1;
   Rebuild rebuild = Rebuild::automatic;
+  Domain domain;  // no row: set by the assembly
 };
 
 inline const options::Table<NeighbourSettings>& neighbour_options() {

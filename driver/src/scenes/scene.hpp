@@ -45,8 +45,7 @@ struct Scene {
   double c0 = 0, rho0 = 0;                           // the EOS's reference sound speed and density
   double length = 1;                                 // time unit of --t-end and t_c0: length / c0
   Terms terms;                                       // the forces the scene needs
-  std::array<Boundary, 3> boundary{};                // per axis; open by default
-  std::array<double, 3> lo{}, hi{};                  // the box of periodic axes
+  Domain domain;                                     // boundaries per axis (open by default), box
   ExactSolution exact;                               // none by default
 };
 
@@ -70,6 +69,17 @@ inline std::array<std::size_t, 3> lattice_index(std::size_t q, int nx, int dim) 
     q /= std::size_t(nx);
   }
   return i;
+}
+
+// The box [lo, hi)^dim, periodic on every axis.
+inline Domain periodic_box(int dim, double lo, double hi) {
+  Domain b;
+  for (int d = 0; d < dim; ++d) {
+    b.boundary[std::size_t(d)] = Boundary::periodic;
+    b.lo[std::size_t(d)] = lo;
+    b.hi[std::size_t(d)] = hi;
+  }
+  return b;
 }
 
 struct SceneEntry {
