@@ -108,7 +108,13 @@ INSTANTIATE_TEST_SUITE_P(
                       BadInput{"normal-impact --precision half", "--precision"},
                       BadInput{"normal-impact --nx abc", "--nx"}, BadInput{"normal-impact --frobnicate", "frobnicate"},
                       BadInput{"dam-break", "dam-break"}, BadInput{"normal-impact --threads -1", "--threads"},
-                      BadInput{"normal-impact \"\"", "empty"}, BadInput{"normal-impact --mindec \"\"", "empty"}),
+                      BadInput{"normal-impact \"\"", "empty"}, BadInput{"normal-impact --mindec \"\"", "empty"},
+                      BadInput{"normal-impact --eos ideal-gas", "--eos"},
+                      BadInput{"normal-impact --eos tait --gamma 1", "--gamma"},
+                      BadInput{"normal-impact --eos tait --gamma 0.5", "--gamma"},
+                      BadInput{"normal-impact --eos tait --gamma inf", "--gamma"},
+                      BadInput{"normal-impact --eos tait --gamma nan", "--gamma"},
+                      BadInput{"normal-impact --gamma 5", "--gamma applies to --eos tait"}),
     [](const ::testing::TestParamInfo<BadInput>& info) {
       std::string name = info.param.args;
       for (char& ch : name)

@@ -15,11 +15,21 @@ using test::tight;
 template <class Real, int Dim>
 using ImpactRun = test::TestRun<Real, Dim>;
 
+class ByEos : public ::testing::TestWithParam<const char*> {
+ protected:
+  RunConfig tight_with_eos(const std::string& scheme) const {
+    RunConfig c = tight(scheme);
+    c.model.eos = GetParam();
+    return c;
+  }
+};
+
 // New IMP, CFL 1, converged to 1e-13: the state energy is conserved to the fixed-point residual
-// and rounding (~1e-13 per step over 30 steps), so 1e-10 over the run has ample margin, while
-// being four orders of magnitude below what the old rule gives (next test).
-TEST(ImpGeometric, ConservesStateEnergyAtCfl1) {
-  ImpactRun<double, 2> run(tight("imp-geometric"));
+// and rounding (~1e-13 per step over 30 steps; measured 7.7e-14 linear, 2.5e-13 tait), so 1e-10
+// over the run has ample margin, while being four orders of magnitude below what the old rule
+// gives (next test). Either EOS: the rule only needs its energy-consistent pressure.
+TEST_P(ByEos, NewImpConservesStateEnergyAtCfl1) {
+  ImpactRun<double, 2> run(tight_with_eos("imp-geometric"));
   const RunStats st = run.advance(30);
   EXPECT_EQ(st.unconverged, 0);
   EXPECT_LT(st.max_state_drift, 1e-10);
@@ -28,17 +38,20 @@ TEST(ImpGeometric, ConservesStateEnergyAtCfl1) {
 
 // Old IMP under the same settings: the integrated energy is still conserved (skew-adjointness)
 // but the state energy departs from it by the mid-point rule's inconsistency, O(dt^2) per step.
-TEST(ImpArithmetic, StateEnergyDepartsFromIntegrated) {
-  ImpactRun<double, 2> geo(tight("imp-geometric"));
-  ImpactRun<double, 2> ari(tight("imp-arithmetic"));
+TEST_P(ByEos, OldImpStateEnergyDepartsFromIntegrated) {
+  ImpactRun<double, 2> geo(tight_with_eos("imp-geometric"));
+  ImpactRun<double, 2> ari(tight_with_eos("imp-arithmetic"));
   const RunStats g = geo.advance(30), a = ari.advance(30);
   EXPECT_EQ(a.unconverged, 0);
-  EXPECT_GT(a.max_state_vs_int, 1e-4);  // measured 7.6e-3
+  EXPECT_GT(a.max_state_vs_int, 1e-4);  // measured 7.6e-3 (linear), 4.4e-3 (tait)
   EXPECT_GT(a.max_state_vs_int, 1e5 * g.max_state_vs_int);
   // Its integrated energy is still flat: E_int - E_0 is pure rounding.
   const Ledger& l = ari.loop->ledger;
   EXPECT_LT(std::fabs(l.integrated() - l.E0) / l.E0, 1e-12);
 }
+
+INSTANTIATE_TEST_SUITE_P(Eos, ByEos, ::testing::Values("linear", "tait"),
+                         [](const ::testing::TestParamInfo<const char*>& info) { return std::string(info.param); });
 
 // The paper's setting: CFL 10, 1600 relaxed iterations from alpha = 0.99. Relaxation only gets
 // residuals to ~1e-3 there, yet the new rule keeps the state energy within ~3e-4 (METHOD.md);

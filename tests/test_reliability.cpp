@@ -67,7 +67,8 @@ INSTANTIATE_TEST_SUITE_P(
                       SchemeCase{"symplectic", "--nx 20 --scheme symplectic --cfl 0.2"},
                       SchemeCase{"heun", "--nx 20 --scheme heun --cfl 0.2"},
                       SchemeCase{"rk4", "--nx 20 --scheme rk4 --cfl 0.2"},
-                      SchemeCase{"float_3d", "--dim 3 --nx 8 --precision float --cfl 1 --tol 1e-6"}),
+                      SchemeCase{"float_3d", "--dim 3 --nx 8 --precision float --cfl 1 --tol 1e-6"},
+                      SchemeCase{"tait", "--nx 20 --eos tait --gamma 5 --cfl 1 --tol 1e-10"}),
     [](const ::testing::TestParamInfo<SchemeCase>& info) { return std::string(info.param.name); });
 
 // The same run on 1 and 2 threads writes the same energy.csv, byte for byte.

@@ -14,6 +14,7 @@
 #include "model/settings.hpp"
 
 #include "model/eos/linear.hpp"
+#include "model/eos/tait.hpp"
 
 namespace impsph {
 
@@ -21,7 +22,7 @@ template <template <class> class... E>
 struct EosList {};
 
 // The registry: one entry per EOS.
-using Equations = EosList<LinearEos>;
+using Equations = EosList<LinearEos, TaitEos>;
 
 template <template <class> class... E>
 std::vector<std::string> eos_names(EosList<E...>) {

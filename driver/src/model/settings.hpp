@@ -1,6 +1,7 @@
 #pragma once
 // The model's options: which equation of state, and the EOS parameters. An EOS with a parameter
 // adds its member and its row here.
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -10,6 +11,7 @@ namespace impsph {
 
 struct ModelSettings {
   std::string eos = "linear";
+  double gamma = 7;  // tait: p = B ((rho/rho0)^gamma - 1)
 };
 
 std::vector<std::string> eos_names();
@@ -19,6 +21,11 @@ inline const options::Table<ModelSettings>& model_options() {
   static const options::Table<S> rows = [] {
     options::Table<S> t;
     t.push_back(options::choice("eos", &S::eos, options::same_names(eos_names()), "equation of state"));
+    t.push_back(options::number("gamma", &S::gamma, "tait: the exponent gamma")
+                    .require<double>([](double v) { return std::isfinite(v) && v > 1; }, "be a finite number > 1")
+                    .when_given([](const S& s) {
+                      return s.eos == "tait" ? std::string() : "--gamma applies to --eos tait, not " + s.eos;
+                    }));
     return t;
   }();
   return rows;
