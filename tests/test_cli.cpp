@@ -65,6 +65,25 @@ TEST(Cli, WritesTheDocumentedFiles) {
   fs::remove_all(out);
 }
 
+// A scene with an exact solution writes error.csv (step 0 is the exact state: zero errors), one
+// row a step; the normal impact has none and writes none.
+TEST(Cli, PeriodicScenesWriteTheirErrors) {
+  for (const char* scene : {"acoustic-wave --nx 15", "acoustic-wave --nx 12 --dim 3 --eos tait"}) {
+    const fs::path out = scratch("errors");
+    const Result r = impsph(std::string("run ") + scene + " --steps 3 --quiet --out " + out.string());
+    ASSERT_EQ(r.code, 0) << r.output;
+    EXPECT_EQ(first_line(out / "error.csv"), "step,t,t_c0,u_l2,rho_l2") << scene;
+    EXPECT_EQ(lines(out / "error.csv"), 5u) << scene;  // header, step 0, 3 steps
+    const std::string csv = slurp(out / "error.csv");
+    EXPECT_NE(csv.find("\n0,0,0,0.000000000e+00,0.000000000e+00\n"), std::string::npos) << csv;
+    fs::remove_all(out);
+  }
+  const fs::path out = scratch("no_errors");
+  ASSERT_EQ(impsph("run normal-impact --nx 8 --steps 1 --quiet --out " + out.string()).code, 0);
+  EXPECT_FALSE(fs::exists(out / "error.csv"));
+  fs::remove_all(out);
+}
+
 // Symplectic at CFL 10 blows up: exit 3, the step in the message, status diverged, and the rows
 // written before the divergence are kept.
 TEST(Cli, DivergenceIsReported) {
@@ -114,7 +133,15 @@ INSTANTIATE_TEST_SUITE_P(
                       BadInput{"normal-impact --eos tait --gamma 0.5", "--gamma"},
                       BadInput{"normal-impact --eos tait --gamma inf", "--gamma"},
                       BadInput{"normal-impact --eos tait --gamma nan", "--gamma"},
-                      BadInput{"normal-impact --gamma 5", "--gamma applies to --eos tait"}),
+                      BadInput{"normal-impact --gamma 5", "--gamma applies to --eos tait"},
+                      BadInput{"acoustic-wave --amplitude 0", "--amplitude"},
+                      BadInput{"acoustic-wave --amplitude 0.2", "--amplitude"},
+                      BadInput{"acoustic-wave --amplitude -1e-3", "--amplitude"},
+                      BadInput{"acoustic-wave --mode 0", "--mode"},
+                      BadInput{"acoustic-wave --mode 9 --nx 16", "--mode 9"},
+                      BadInput{"acoustic-wave --nx 4", "periodic box"},
+                      BadInput{"normal-impact --amplitude 1e-3", "--amplitude applies to the scene acoustic-wave, not normal-impact"},
+                      BadInput{"normal-impact --mode 2", "--mode applies to the scene acoustic-wave, not normal-impact"}),
     [](const ::testing::TestParamInfo<BadInput>& info) {
       std::string name = info.param.args;
       for (char& ch : name)

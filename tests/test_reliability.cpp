@@ -37,18 +37,20 @@ void PrintTo(const SchemeCase& c, std::ostream* os) { *os << c.name; }
 class Restart : public ::testing::TestWithParam<SchemeCase> {};
 
 // Run 24 steps with a checkpoint every 8; restart from step 8 into another directory: every
-// table (energy, solver, residuals) must equal the uninterrupted run's byte for byte.
+// table (energy, solver, residuals, and a scene's errors) must equal the uninterrupted run's
+// byte for byte.
 TEST_P(Restart, ContinuesBitForBit) {
   const fs::path full = scratch(std::string("full_") + GetParam().name);
   const fs::path again = scratch(std::string("again_") + GetParam().name);
   const std::string common = std::string("--steps 24 --log-residuals --quiet ") + GetParam().args;
-  ASSERT_EQ(impsph("run normal-impact " + common + " --checkpoint-every 8 --out " + full.string()), 0);
+  ASSERT_EQ(impsph("run " + common + " --checkpoint-every 8 --out " + full.string()), 0);
   ASSERT_TRUE(fs::exists(full / "checkpoint_000008.impsph"));
   std::string log;
   ASSERT_EQ(impsph("run --restart " + (full / "checkpoint_000008.impsph").string() + " --out " + again.string(), &log),
             0)
       << log;
-  for (const char* f : {"energy.csv", "solver.csv", "residuals.csv"}) {
+  for (const char* f : {"energy.csv", "solver.csv", "residuals.csv", "error.csv"}) {
+    if (std::string(f) == "error.csv" && !fs::exists(full / f)) continue;  // a scene without an exact solution
     const std::string a = slurp(full / f), b = slurp(again / f);
     EXPECT_FALSE(a.empty()) << f;
     EXPECT_EQ(a, b) << f << " differs after the restart";
@@ -59,27 +61,33 @@ TEST_P(Restart, ContinuesBitForBit) {
 
 INSTANTIATE_TEST_SUITE_P(
     Schemes, Restart,
-    ::testing::Values(SchemeCase{"imp_geometric", "--nx 20 --scheme imp-geometric --cfl 1 --tol 1e-10"},
-                      SchemeCase{"imp_arithmetic", "--nx 20 --scheme imp-arithmetic --cfl 1 --tol 1e-10"},
-                      SchemeCase{"imp_anderson", "--nx 20 --scheme imp-geometric --solver anderson --cfl 3 --tol 1e-10"},
-                      SchemeCase{"imp_auto_relax",
-                                 "--nx 20 --scheme imp-geometric --relax auto --alpha 0.5 --mindec 1.5 --cfl 2"},
-                      SchemeCase{"symplectic", "--nx 20 --scheme symplectic --cfl 0.2"},
-                      SchemeCase{"heun", "--nx 20 --scheme heun --cfl 0.2"},
-                      SchemeCase{"rk4", "--nx 20 --scheme rk4 --cfl 0.2"},
-                      SchemeCase{"float_3d", "--dim 3 --nx 8 --precision float --cfl 1 --tol 1e-6"},
-                      SchemeCase{"tait", "--nx 20 --eos tait --gamma 5 --cfl 1 --tol 1e-10"}),
+    ::testing::Values(
+        SchemeCase{"imp_geometric", "normal-impact --nx 20 --scheme imp-geometric --cfl 1 --tol 1e-10"},
+        SchemeCase{"imp_arithmetic", "normal-impact --nx 20 --scheme imp-arithmetic --cfl 1 --tol 1e-10"},
+        SchemeCase{"imp_anderson", "normal-impact --nx 20 --scheme imp-geometric --solver anderson --cfl 3 --tol 1e-10"},
+        SchemeCase{"imp_auto_relax",
+                   "normal-impact --nx 20 --scheme imp-geometric --relax auto --alpha 0.5 --mindec 1.5 --cfl 2"},
+        SchemeCase{"symplectic", "normal-impact --nx 20 --scheme symplectic --cfl 0.2"},
+        SchemeCase{"heun", "normal-impact --nx 20 --scheme heun --cfl 0.2"},
+        SchemeCase{"rk4", "normal-impact --nx 20 --scheme rk4 --cfl 0.2"},
+        SchemeCase{"float_3d", "normal-impact --dim 3 --nx 8 --precision float --cfl 1 --tol 1e-6"},
+        SchemeCase{"tait", "normal-impact --nx 20 --eos tait --gamma 5 --cfl 1 --tol 1e-10"},
+        SchemeCase{"acoustic_wave", "acoustic-wave --nx 17 --amplitude 0.01 --mode 2 --solver anderson --cfl 4 --tol 1e-10 --t-end 20"},
+        SchemeCase{"acoustic_wave_3d_float", "acoustic-wave --dim 3 --nx 10 --precision float --cfl 1 --tol 1e-6"}),
+
     [](const ::testing::TestParamInfo<SchemeCase>& info) { return std::string(info.param.name); });
 
-// The same run on 1 and 2 threads writes the same energy.csv, byte for byte.
+// The same run on 1 and 2 threads writes the same energy.csv (and error.csv), byte for byte.
 TEST(Determinism, EnergyTableDoesNotDependOnThreads) {
-  for (const char* args : {"--scheme imp-geometric --cfl 2 --alpha 0.5 --tol 1e-10",
-                           "--scheme imp-geometric --solver anderson --cfl 5 --tol 1e-8", "--scheme rk4 --cfl 0.2"}) {
+  for (const char* args : {"normal-impact --scheme imp-geometric --cfl 2 --alpha 0.5 --tol 1e-10",
+                           "normal-impact --scheme imp-geometric --solver anderson --cfl 5 --tol 1e-8",
+                           "normal-impact --scheme rk4 --cfl 0.2", "acoustic-wave --solver anderson --cfl 3 --tol 1e-10"}) {
     const fs::path one = scratch("t1"), two = scratch("t2");
-    const std::string common = std::string("run normal-impact --nx 24 --steps 12 --quiet ") + args;
+    const std::string common = std::string("run ") + args + " --nx 24 --steps 12 --quiet";
     ASSERT_EQ(impsph(common + " --threads 1 --out " + one.string()), 0);
     ASSERT_EQ(impsph(common + " --threads 2 --out " + two.string()), 0);
     EXPECT_EQ(slurp(one / "energy.csv"), slurp(two / "energy.csv")) << args;
+    EXPECT_EQ(slurp(one / "error.csv"), slurp(two / "error.csv")) << args;
     fs::remove_all(one);
     fs::remove_all(two);
   }
@@ -189,18 +197,19 @@ TEST(CommandLine, HostileArgumentsGiveCleanErrors) {
       "--relax", "--alpha", "--mindec", "--inc", "--tol", "--tol-max", "--tol-power", "--max-iters",
       "--anderson-depth", "--anderson-damping", "--skin", "--cells-per-radius", "--rebuild", "--precision",
       "--threads", "--log-residuals", "--vtk-every", "--checkpoint-every", "--quiet", "--progress-interval",
-      "--restart", "--out", "--frobnicate", "-x", "--", "--nx=", "--cfl=-", "normal-impact", "run", "info"};
+      "--restart", "--out", "--frobnicate", "-x", "--", "--nx=", "--cfl=-", "normal-impact", "run", "info",
+      "--eos", "--gamma", "--amplitude", "--mode", "acoustic-wave"};
   const std::vector<std::string> values = {
       "0", "-1", "1", "2", "7", "20", "1e308", "-1e308", "nan", "inf", "-inf", "1e-320", "abc", "", " ", "0x10",
       "99999999999999999999", "3.5", "imp-geometric", "anderson", "float", "auto", "\xff\xfe", "%s%n", "-",
-      std::string(5000, 'a'), "normal-impact", "/dev/null"};
+      std::string(5000, 'a'), "normal-impact", "/dev/null", "tait", "0.1", "1e-3", "acoustic-wave"};
   std::mt19937 gen(2024);
   std::ostringstream sink;
   int accepted = 0, rejected = 0;
   for (int k = 0; k < 3000; ++k) {
     std::vector<std::string> args = {"impsph"};
     if (gen() % 8) args.push_back("run");
-    if (gen() % 2) args.push_back("normal-impact");
+    if (gen() % 2) args.push_back(gen() % 2 ? "normal-impact" : "acoustic-wave");
     const int n = int(gen() % 6);
     for (int i = 0; i < n; ++i) {
       args.push_back(options[gen() % options.size()]);

@@ -17,6 +17,8 @@ struct SceneParams {
   int nx = 20;              // particles across the box
   double hdx = 2.0;         // h / dx
   double mach = 0.1;        // U / c0
+  double amplitude = 1e-3;  // acoustic-wave: velocity amplitude over c0
+  int mode = 1;             // acoustic-wave: wavenumber index, k = 2 pi mode / box
 };
 
 std::vector<std::string> scene_names();
@@ -43,8 +45,18 @@ inline const options::Table<SceneParams>& scene_options() {
     t.push_back(options::number("hdx", &S::hdx, "smoothing length over particle spacing")
                     .require<double>([](double v) { return v > 0; }, "be > 0")
                     .require<double>([](double v) { return v <= 16; }, "be at most 16"));
-    t.push_back(options::number("mach", &S::mach, "Mach number U / c0")
+    t.push_back(options::number("mach", &S::mach, "Mach number U / c0 (acoustic-wave: c0 = 1 / mach)")
                     .require<double>([](double v) { return v > 0 && v < 1; }, "be in (0, 1)"));
+    // Options one scene owns: refused, when given, with any other scene.
+    const auto owned = [](const char* option) {
+      return [option](const S& s) { return scene_option_error(s, option); };
+    };
+    t.push_back(options::number("amplitude", &S::amplitude, "acoustic-wave: velocity amplitude over c0")
+                    .require<double>([](double v) { return v > 0 && v <= 0.1; }, "be in (0, 0.1]")
+                    .when_given(owned("amplitude")));
+    t.push_back(options::number("mode", &S::mode, "acoustic-wave: wavenumber index (k = 2 pi mode / box)")
+                    .require<long long>([](long long v) { return v >= 1; }, "be >= 1")
+                    .when_given(owned("mode")));
     return t;
   }();
   return rows;
