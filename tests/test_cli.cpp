@@ -68,7 +68,8 @@ TEST(Cli, WritesTheDocumentedFiles) {
 // A scene with an exact solution writes error.csv (step 0 is the exact state: zero errors), one
 // row a step; the normal impact has none and writes none.
 TEST(Cli, PeriodicScenesWriteTheirErrors) {
-  for (const char* scene : {"acoustic-wave --nx 15", "acoustic-wave --nx 12 --dim 3 --eos tait"}) {
+  for (const char* scene :
+       {"acoustic-wave --nx 15", "acoustic-wave --nx 12 --dim 3 --eos tait", "taylor-green --nx 16 --eos tait"}) {
     const fs::path out = scratch("errors");
     const Result r = impsph(std::string("run ") + scene + " --steps 3 --quiet --out " + out.string());
     ASSERT_EQ(r.code, 0) << r.output;
@@ -141,7 +142,9 @@ INSTANTIATE_TEST_SUITE_P(
                       BadInput{"acoustic-wave --mode 9 --nx 16", "--mode 9"},
                       BadInput{"acoustic-wave --nx 4", "periodic box"},
                       BadInput{"normal-impact --amplitude 1e-3", "--amplitude applies to the scene acoustic-wave, not normal-impact"},
-                      BadInput{"normal-impact --mode 2", "--mode applies to the scene acoustic-wave, not normal-impact"}),
+                      BadInput{"taylor-green --mode 2", "--mode applies to the scene acoustic-wave, not taylor-green"},
+                      BadInput{"taylor-green --dim 3", "two-dimensional"},
+                      BadInput{"taylor-green --mach 0.6 --eos tait --gamma 20", "no density"}),
     [](const ::testing::TestParamInfo<BadInput>& info) {
       std::string name = info.param.args;
       for (char& ch : name)

@@ -1,7 +1,7 @@
 // Periodic boundaries in the driver: positions are wrapped only at a sort, with the same whole
 // periods subtracted from every position field of a particle, so the run sees one continuous
 // configuration. Checked against what a periodic state must do: a uniform lattice translates
-// unchanged, and does not re-sort in mid-step.
+// unchanged, a translated state follows the same trajectory, and neither re-sorts in mid-step.
 #include <cmath>
 #include <string>
 
@@ -116,6 +116,51 @@ TEST(Periodic, UniformLatticeTranslatesUnchanged) {
   // Float: positions and velocities carry 6e-8 of the box and of c0 (measured 5e-7 after 25
   // steps), so the bound is float rounding's, 1e-5.
   expect_translates<float, 2>("imp-geometric", 1.0, 1e-5);
+}
+
+// The Taylor-Green vortex and the same vortex translated by (0.37, 0.61) in its periodic box
+// (positions wrapped into it): the same discrete equations, differing only in summation order
+// and in which pairs meet across a face. By id, the runs must agree to what the fixed-point
+// tolerance allows: each step may end anywhere within tol = 1e-12 of its fixed point, c0 tol in
+// u and rho0 tol in rho, i.e. 3e-10 and 3e-11 over 30 steps (measured 4e-13 in u, 3e-14 in x
+// and rho). The translated run has particles crossing the faces and still sorts once a step.
+TEST(Periodic, TranslatedStateFollowsTheSameTrajectory) {
+  RunConfig c = config("imp-geometric", 2.0);
+  c.solver.solver = "anderson";
+  c.scene.name = "taylor-green";
+  c.scene.nx = 20;
+  const std::array<double, 2> shift{0.37, 0.61};
+  Scene moved = make_scene(c.scene);
+  moved.particle = [f = moved.particle, shift](std::size_t q) {
+    ParticleInit pi = f(q);
+    for (int d = 0; d < 2; ++d) {
+      const double x = pi.x[std::size_t(d)] + shift[std::size_t(d)];
+      pi.x[std::size_t(d)] = x - std::floor(x);
+    }
+    return pi;
+  };
+  PeriodicRun<double, 2> a(c), b(c, moved);
+  std::array<std::vector<double>, 2> x0;
+  for (int d = 0; d < 2; ++d) x0[std::size_t(d)] = a.by_id(a.particles.x()[d]);
+  const long steps = 30;
+  const RunStats sa = a.advance(steps), sb = b.advance(steps);
+  EXPECT_EQ(sa.unconverged + sb.unconverged, 0);
+  EXPECT_EQ(sb.sorts, steps);
+  EXPECT_LT(sb.max_state_drift, 1e-10);  // the new IMP's conservation holds across the faces
+  long crossed = 0;
+  for (int d = 0; d < 2; ++d) {
+    const auto xa = a.by_id(a.particles.x()[d]), xb = b.by_id(b.particles.x()[d]);
+    const auto ua = a.by_id(a.particles.u()[d]), ub = b.by_id(b.particles.u()[d]);
+    for (std::size_t i = 0; i < xa.size(); ++i) {
+      ASSERT_NEAR(periodic_gap(xb[i], xa[i] + shift[std::size_t(d)]), 0.0, 1e-10) << i;
+      ASSERT_NEAR(ub[i], ua[i], 1e-9) << i;
+      const double s = shift[std::size_t(d)];
+      crossed += std::floor(x0[std::size_t(d)][i] + s) != std::floor(xa[i] + s) ? 1 : 0;
+    }
+  }
+  EXPECT_GT(crossed, 0);
+  const auto ra = a.by_id(a.particles.rho()), rb = b.by_id(b.particles.rho());
+  for (std::size_t i = 0; i < ra.size(); ++i) ASSERT_NEAR(rb[i], ra[i], 1e-10) << i;
 }
 
 // A periodic box the search does not fit in is refused when the run is put together.

@@ -73,15 +73,17 @@ INSTANTIATE_TEST_SUITE_P(
         SchemeCase{"float_3d", "normal-impact --dim 3 --nx 8 --precision float --cfl 1 --tol 1e-6"},
         SchemeCase{"tait", "normal-impact --nx 20 --eos tait --gamma 5 --cfl 1 --tol 1e-10"},
         SchemeCase{"acoustic_wave", "acoustic-wave --nx 17 --amplitude 0.01 --mode 2 --solver anderson --cfl 4 --tol 1e-10 --t-end 20"},
-        SchemeCase{"acoustic_wave_3d_float", "acoustic-wave --dim 3 --nx 10 --precision float --cfl 1 --tol 1e-6"}),
-
+        SchemeCase{"acoustic_wave_3d_float", "acoustic-wave --dim 3 --nx 10 --precision float --cfl 1 --tol 1e-6"},
+        SchemeCase{"taylor_green", "taylor-green --nx 20 --cfl 1 --tol 1e-10 --eos tait"},
+        SchemeCase{"taylor_green_rk4", "taylor-green --nx 20 --scheme rk4 --cfl 0.5"}),
     [](const ::testing::TestParamInfo<SchemeCase>& info) { return std::string(info.param.name); });
 
 // The same run on 1 and 2 threads writes the same energy.csv (and error.csv), byte for byte.
 TEST(Determinism, EnergyTableDoesNotDependOnThreads) {
   for (const char* args : {"normal-impact --scheme imp-geometric --cfl 2 --alpha 0.5 --tol 1e-10",
                            "normal-impact --scheme imp-geometric --solver anderson --cfl 5 --tol 1e-8",
-                           "normal-impact --scheme rk4 --cfl 0.2", "acoustic-wave --solver anderson --cfl 3 --tol 1e-10"}) {
+                           "normal-impact --scheme rk4 --cfl 0.2", "acoustic-wave --solver anderson --cfl 3 --tol 1e-10",
+                           "taylor-green --cfl 2 --alpha 0.5 --tol 1e-10"}) {
     const fs::path one = scratch("t1"), two = scratch("t2");
     const std::string common = std::string("run ") + args + " --nx 24 --steps 12 --quiet";
     ASSERT_EQ(impsph(common + " --threads 1 --out " + one.string()), 0);
@@ -198,7 +200,7 @@ TEST(CommandLine, HostileArgumentsGiveCleanErrors) {
       "--anderson-depth", "--anderson-damping", "--skin", "--cells-per-radius", "--rebuild", "--precision",
       "--threads", "--log-residuals", "--vtk-every", "--checkpoint-every", "--quiet", "--progress-interval",
       "--restart", "--out", "--frobnicate", "-x", "--", "--nx=", "--cfl=-", "normal-impact", "run", "info",
-      "--eos", "--gamma", "--amplitude", "--mode", "acoustic-wave"};
+      "--eos", "--gamma", "--amplitude", "--mode", "acoustic-wave", "taylor-green"};
   const std::vector<std::string> values = {
       "0", "-1", "1", "2", "7", "20", "1e308", "-1e308", "nan", "inf", "-inf", "1e-320", "abc", "", " ", "0x10",
       "99999999999999999999", "3.5", "imp-geometric", "anderson", "float", "auto", "\xff\xfe", "%s%n", "-",
@@ -209,7 +211,7 @@ TEST(CommandLine, HostileArgumentsGiveCleanErrors) {
   for (int k = 0; k < 3000; ++k) {
     std::vector<std::string> args = {"impsph"};
     if (gen() % 8) args.push_back("run");
-    if (gen() % 2) args.push_back(gen() % 2 ? "normal-impact" : "acoustic-wave");
+    if (gen() % 2) args.push_back(std::vector<std::string>{"normal-impact", "acoustic-wave", "taylor-green"}[gen() % 3]);
     const int n = int(gen() % 6);
     for (int i = 0; i < n; ++i) {
       args.push_back(options[gen() % options.size()]);

@@ -1,5 +1,6 @@
-// The acoustic wave against its exact solution: its frequency and amplitude under each scheme
-// against the scheme's own amplification factor.
+// The periodic scenes against their exact solutions: the acoustic wave's frequency and amplitude
+// under each scheme against the scheme's own amplification factor, and the Taylor-Green
+// vortex's velocity error against resolution.
 #include <cmath>
 #include <complex>
 #include <string>
@@ -8,6 +9,7 @@
 #include <Eigen/Dense>
 #include <gtest/gtest.h>
 
+#include "io/writers.hpp"
 #include "run_support.hpp"
 
 namespace impsph {
@@ -143,6 +145,37 @@ TEST(AcousticWave, FrequencyAndAmplitudeFollowEachSchemesFactor) {
   EXPECT_GT(1 - std::abs(measured[5]), 1e-3);
   EXPECT_GT(std::abs(measured[6]) - 1, 2e-3);
   EXPECT_GT(wave("symplectic", 6, 4).energy_growth, 100);
+}
+
+// The inviscid Taylor-Green vortex (Ma 0.02, h/dx 3) against the steady incompressible solution:
+// the largest velocity error over t c0 <= 0.25, RK4 at CFL 0.25 (halving the step changes it by
+// less than 1e-3 relative). The error is the kernel's smoothing of the pressure gradient,
+// second order in h (observed 2.5 and 2.1 from nx 16 to 32 to 64); each doubling must cut it by
+// more than 2^1.5. At fixed h/dx the lattice sum's own error (resolution-independent) caps the
+// convergence: at h/dx 2 it is reached near nx 64 (1e-2 Ma), at h/dx 3 it is below 1e-4 Ma.
+TEST(TaylorGreen, VelocityErrorFallsWithResolution) {
+  std::vector<double> errors;
+  for (int nx : {16, 32, 64}) {
+    RunConfig c;
+    c.scene.name = "taylor-green";
+    c.scene.nx = nx;
+    c.scene.hdx = 3;
+    c.scene.mach = 0.02;
+    c.run.cfl = 0.25;
+    c.run.t_end = 0.25;
+    c.integrator.scheme = "rk4";
+    c.output.out = "unused";
+    SceneRun<double, 2> run(c);
+    double worst = 0;
+    for (long n = 0; n < run.total_steps(); ++n) {
+      run.loop->step(run.next_dt());
+      worst = std::max(worst, solution_errors(run.particles, *run.model, run.scene.exact, run.loop->clock.t)[0]);
+    }
+    errors.push_back(worst);
+  }
+  for (std::size_t i = 1; i < errors.size(); ++i)
+    EXPECT_GT(errors[i - 1] / errors[i], std::pow(2.0, 1.5)) << "nx " << (8 << i) << " to " << (16 << i);
+  EXPECT_LT(errors.back(), 1e-3);  // measured 3.5e-4 at nx 64
 }
 
 }  // namespace

@@ -6,11 +6,13 @@ namespace impsph {
 
 Scene normal_impact(const SceneParams&);
 Scene acoustic_wave(const SceneParams&);
+Scene taylor_green(const SceneParams&);
 
 const std::vector<SceneEntry>& scenes() {
   static const std::vector<SceneEntry> list = {
       {"normal-impact", "two halves of a square of fluid hitting each other head on", normal_impact, {}},
       {"acoustic-wave", "a standing sound wave in a periodic box", acoustic_wave, {"amplitude", "mode"}},
+      {"taylor-green", "the inviscid Taylor-Green vortex in the periodic unit square", taylor_green, {}},
   };
   return list;
 }
