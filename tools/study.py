@@ -1,9 +1,11 @@
 #!/usr/bin/python3
 """impsph studies: run the driver and chart the results.
 
-  study.py impact    --out DIR [--full]              the paper's Fig. 1 and Fig. 2 (old vs new IMP, CFL 10)
-  study.py accuracy  --out DIR [--full] [--jobs N]   accuracy against cost of every scheme (CFL, tol, caps)
-  study.py stability --out DIR [--full] [--jobs N]   scheme x CFL stability map through t c0 = 3
+  study.py impact    [SCENE] --out DIR [--full]              the paper's Fig. 1 and Fig. 2 (old vs new IMP, CFL 10)
+  study.py accuracy  [SCENE] --out DIR [--full] [--jobs N]   accuracy against cost of every scheme (CFL, tol, caps)
+  study.py stability [SCENE] --out DIR [--full] [--jobs N]   scheme x CFL stability map through t c0 = 3
+
+SCENE is any scene of `impsph run --help` (normal-impact unless given, acoustic-wave, taylor-green, ...).
 
 Runs go to DIR/runs/NAME (one driver output directory each), one thread each, N at a time.
 The IMP line "imp-geometric + anderson" is added when the impsph binary offers --solver anderson.
@@ -29,7 +31,7 @@ def cmd_impact(a):
     os.makedirs(a.out, exist_ok=True)
     nx = a.nx or (200 if a.full else 100)
     results = impact.run_impact(a.impsph, a.out, nx=nx, cfl=a.cfl, iters=a.iters, alpha=a.alpha, mach=a.mach,
-                                hdx=a.hdx)
+                                hdx=a.hdx, scene=a.scene)
     for scheme, (_, code, s) in results.items():
         print(f"{scheme}: status {s['status']}, steps {s['steps']}, state drift {s['drift_state']:+.3e}, "
               f"integrated drift {s['drift_int']:+.3e}, max |E - E_int|/E0 {s['max_state_vs_int']:.3e}, "
@@ -52,12 +54,12 @@ def cmd_accuracy(a):
     t0 = time.monotonic()
     specs = accuracy.plan(lines, a.cfls, a.tols, a.tol_cfls, a.iter_caps, a.cap_cfl, a.reference_cfl)
     results = batch.run_all(a.impsph, os.path.join(a.out, "runs"), specs, a.jobs, nx, a.t_end,
-                            vtk_every=accuracy.ONLY_LAST_SNAPSHOT)
+                            vtk_every=accuracy.ONLY_LAST_SNAPSHOT, scene=a.scene)
     rows = accuracy.measure(results, a.t_end)
     csv_path = os.path.join(a.out, "accuracy.csv")
     batch.write_rows(csv_path, accuracy.CSV_HEADER, rows)
-    files = [csv_path, *accuracy.plot(rows, lines, a.out, matplotlib_pyplot(), nx, a.t_end)]
-    header = (f"# Accuracy against cost: 2D normal impact, nx = {nx}, to t c0 = {a.t_end:g}\n\n"
+    files = [csv_path, *accuracy.plot(rows, lines, a.out, matplotlib_pyplot(), nx, a.t_end, a.scene)]
+    header = (f"# Accuracy against cost: 2D {a.scene}, nx = {nx}, to t c0 = {a.t_end:g}\n\n"
               f"{len(specs)} runs in {time.monotonic() - t0:.0f} s with {a.jobs} job(s). "
               f"Reference: rk4 at CFL {a.reference_cfl:g}.")
     files.append(write_report(os.path.join(a.out, "accuracy.md"), accuracy.report(rows, lines, header)))
@@ -72,12 +74,12 @@ def cmd_stability(a):
     lines = study_lines(a, a.start_positions)
     t0 = time.monotonic()
     specs = stability.plan(lines, a.cfls, a.tol)
-    results = batch.run_all(a.impsph, os.path.join(a.out, "runs"), specs, a.jobs, nx, a.t_end)
+    results = batch.run_all(a.impsph, os.path.join(a.out, "runs"), specs, a.jobs, nx, a.t_end, scene=a.scene)
     rows = stability.measure(results)
     csv_path = os.path.join(a.out, "stability.csv")
     batch.write_rows(csv_path, stability.CSV_HEADER, rows)
-    files = [csv_path, stability.plot(rows, a.out, matplotlib_pyplot(), nx, a.t_end)]
-    header = (f"# Stability map: 2D normal impact, nx = {nx}, through t c0 = {a.t_end:g}\n\n"
+    files = [csv_path, stability.plot(rows, a.out, matplotlib_pyplot(), nx, a.t_end, a.scene)]
+    header = (f"# Stability map: 2D {a.scene}, nx = {nx}, through t c0 = {a.t_end:g}\n\n"
               f"{len(specs)} runs in {time.monotonic() - t0:.0f} s with {a.jobs} job(s).")
     files.append(write_report(os.path.join(a.out, "stability.md"), stability.report(rows, header)))
     for f in files:
@@ -109,7 +111,12 @@ def scheme_list(text):
     return names
 
 
+def add_scene(s):
+    s.add_argument("scene", nargs="?", default=runs.SCENE, help=f"the scene to run (default {runs.SCENE})")
+
+
 def add_batch_options(s, cfls, t_end):
+    add_scene(s)
     s.add_argument("--out", required=True)
     s.add_argument("--full", action="store_true", help="larger resolution")
     s.add_argument("--jobs", type=int, default=1, help="runs at a time, one thread each (default 1)")
@@ -126,6 +133,7 @@ def main(argv=None):
     p.add_argument("--impsph", default=runs.default_binary(), help="the impsph binary")
     sub = p.add_subparsers(dest="study", required=True)
     s = sub.add_parser("impact", help="Fig. 1 and Fig. 2 of the paper")
+    add_scene(s)
     s.add_argument("--out", required=True)
     s.add_argument("--full", action="store_true", help="paper-scale resolution")
     s.add_argument("--nx", type=int, default=0, help="override the resolution")
@@ -153,6 +161,9 @@ def main(argv=None):
     a = p.parse_args(argv)
     if not os.path.exists(a.impsph):
         p.error(f"impsph binary not found at {a.impsph} (build first, or pass --impsph)")
+    known = runs.scene_names(a.impsph)
+    if a.scene not in known:
+        p.error(f"unknown scene {a.scene!r} (this impsph has: {', '.join(known) or 'none'})")
     return a.func(a)
 
 

@@ -4,6 +4,7 @@
 The impsph binary comes from the IMPSPH environment variable.
 """
 import csv
+import json
 import math
 import os
 import subprocess
@@ -60,6 +61,23 @@ class Studies(unittest.TestCase):
         self.assertEqual(float(rk4[0.5]["t_c0_end"]), 0.5)
         self.assert_png("stability.png")
         self.assertTrue(os.path.exists(os.path.join(self.out, "stability.md")))
+
+    def test_stability_of_another_scene(self):
+        study("stability", "acoustic-wave", "--out", self.out, *TINY[2:], "--nx", "12")
+        header, rows = read_rows(os.path.join(self.out, "stability.csv"))
+        self.assertEqual(header, stability.CSV_HEADER)
+        with open(os.path.join(self.out, "runs", "rk4_cfl0.5", "summary.json")) as f:
+            self.assertEqual(json.load(f)["params"]["scene"], "acoustic-wave")
+        self.assertTrue(os.path.exists(os.path.join(self.out, "runs", "rk4_cfl0.5", "error.csv")))
+        with open(os.path.join(self.out, "stability.md")) as f:
+            self.assertIn("acoustic-wave", f.read())
+
+    def test_unknown_scene_is_refused(self):
+        proc = subprocess.run([sys.executable, os.path.join(TOOLS, "study.py"), "--impsph", BINARY, "stability",
+                               "dam-break", "--out", self.out], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                              text=True)
+        self.assertEqual(proc.returncode, 2)
+        self.assertIn("unknown scene 'dam-break'", proc.stdout)
 
     def test_accuracy_writes_the_table_and_charts(self):
         study("accuracy", "--out", self.out, "--tols", "1e-4", "--tol-cfls", "1", "--iter-caps", "10",

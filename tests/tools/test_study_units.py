@@ -8,7 +8,7 @@ import unittest
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "tools"))
 
-from impsph_tools import accuracy, batch, stability  # noqa: E402
+from impsph_tools import accuracy, batch, runs, stability  # noqa: E402
 
 
 class RelaxationRule(unittest.TestCase):
@@ -74,6 +74,44 @@ class AndersonDetection(unittest.TestCase):
             self.assertTrue(batch.has_anderson(self.fake_binary(d, "--solver {relax|anderson}\n--anderson-depth M")))
         with tempfile.TemporaryDirectory() as d:
             self.assertFalse(batch.has_anderson(self.fake_binary(d, "--solver {relax}")))
+
+
+class Scenes(unittest.TestCase):
+    """The scene is a parameter of every run (the normal impact unless given)."""
+
+    def fake_binary(self, directory):
+        # Records its arguments and writes the summary a run leaves; `run --help` lists three scenes.
+        path = os.path.join(directory, "impsph")
+        with open(path, "w") as f:
+            f.write("#!/bin/sh\n"
+                    "if [ \"$2\" = --help ]; then\n"
+                    "  printf '  Positionals:\\n    scene {normal-impact|acoustic-wave|taylor-green}=normal-impact\\n'\n"
+                    "  exit 0\nfi\n"
+                    f"echo \"$@\" > {directory}/args\n"
+                    "while [ $# -gt 0 ]; do if [ \"$1\" = --out ]; then mkdir -p \"$2\"; "
+                    "echo '{\"status\": \"ok\", \"steps\": 1, \"sweeps\": 1}' > \"$2/summary.json\"; fi; shift; done\n")
+        os.chmod(path, os.stat(path).st_mode | stat.S_IXUSR)
+        return path
+
+    def recorded(self, directory):
+        with open(os.path.join(directory, "args")) as f:
+            return f.read().split()
+
+    def test_runs_take_the_scene_positionally(self):
+        with tempfile.TemporaryDirectory() as d:
+            exe = self.fake_binary(d)
+            code, summary = runs.run(exe, os.path.join(d, "a"), ["--nx", 8])
+            self.assertEqual((code, summary["status"]), (0, "ok"))
+            self.assertEqual(self.recorded(d)[:4], ["run", "normal-impact", "--nx", "8"])
+            runs.run(exe, os.path.join(d, "b"), ["--nx", 8], scene="acoustic-wave")
+            self.assertEqual(self.recorded(d)[:2], ["run", "acoustic-wave"])
+            run = batch.Run("r", batch.Line("rk4"), 0.5)
+            batch.run_all(exe, d, [run], 1, 12, 0.5, log=lambda *_: None, scene="taylor-green")
+            self.assertEqual(self.recorded(d)[:2], ["run", "taylor-green"])
+
+    def test_scene_names_come_from_the_help(self):
+        with tempfile.TemporaryDirectory() as d:
+            self.assertEqual(runs.scene_names(self.fake_binary(d)), ["normal-impact", "acoustic-wave", "taylor-green"])
 
 
 class ParetoFront(unittest.TestCase):

@@ -1,4 +1,4 @@
-"""Accuracy against cost on the 2D normal impact, for every scheme over CFL, tolerance and iteration caps.
+"""Accuracy against cost on a scene (the 2D normal impact by default), for every scheme over CFL, tolerance and iteration caps.
 
 Accuracy of a run:
   energy_error  max over the run of |E - E0| / E0, E the state energy (energy.csv),
@@ -165,10 +165,10 @@ def _series_legend(ax):
             for m, text in SERIES_MARKERS.values()]
 
 
-def plot(rows, lines, out, plt, nx, t_end):
+def plot(rows, lines, out, plt, nx, t_end, scene="normal-impact"):
     """accuracy_energy.png (energy error) and accuracy_fields.png (velocity, density L2) against cost."""
     charts = [("accuracy_energy.png", [("energy_error", "max |E - E0| / E0 (state energy)")],
-               f"Energy error against cost, 2D normal impact, nx = {nx}, Ma {batch.MACH:g}, to t c0 = {t_end:g}"),
+               f"Energy error against cost, 2D {scene}, nx = {nx}, Ma {batch.MACH:g}, to t c0 = {t_end:g}"),
               ("accuracy_fields.png", [("velocity_l2", "velocity: relative L2 error"),
                                        ("density_l2", "density: relative L2 error")],
                f"Field errors at t c0 = {t_end:g} against cost, particle by particle against the rk4 reference, "

@@ -16,7 +16,7 @@ ALL_SCHEMES = IMPS + EXPLICIT
 # Paper setting (CFL 10: alpha 0.99, 1600 iterations) and the lower bound on the iteration cap.
 PAPER_CFL, PAPER_ITERS, MIN_ITERS = 10.0, 1600, 50
 BETA_PER_CFL = 1.2
-MACH = 0.1  # the normal impact's U / c0 in every study run
+MACH = 0.1  # --mach of every study run (the normal impact's U / c0)
 
 
 class Line(collections.namedtuple("Line", "scheme solver positions", defaults=("", "mid"))):
@@ -126,12 +126,13 @@ def has_anderson(binary):
     return "anderson" in proc.stdout.lower() and "--anderson-depth" in proc.stdout
 
 
-def run_all(binary, root, specs, jobs, nx, t_end, vtk_every=0, log=print):
-    """Runs every spec into root/NAME, `jobs` at a time (each with one thread); results in spec order."""
+def run_all(binary, root, specs, jobs, nx, t_end, vtk_every=0, log=print, scene=runs.SCENE):
+    """Runs every spec on the scene into root/NAME, `jobs` at a time (each with one thread); results in
+    spec order."""
     def one(run):
         d = os.path.join(root, run.name)
         t0 = time.monotonic()
-        _, summary = runs.run(binary, d, driver_args(run, nx, t_end, vtk_every))
+        _, summary = runs.run(binary, d, driver_args(run, nx, t_end, vtk_every), scene=scene)
         return Result(run, d, summary), time.monotonic() - t0
 
     results = {}

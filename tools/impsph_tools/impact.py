@@ -1,4 +1,5 @@
-"""The paper's figures: old and new IMP on the normal impact at CFL 10, 1600 relaxed iterations."""
+"""The paper's figures: old and new IMP at CFL 10, 1600 relaxed iterations (on the normal impact unless
+another scene is given)."""
 import os
 
 from . import runs
@@ -7,13 +8,13 @@ SCHEMES = [("imp-arithmetic", "old IMP (arithmetic mid-point)", "tab:red"),
            ("imp-geometric", "new IMP (geometric mid-point)", "tab:blue")]
 
 
-def run_impact(binary, out, nx, cfl, iters, alpha, mach, hdx, extra=()):
+def run_impact(binary, out, nx, cfl, iters, alpha, mach, hdx, extra=(), scene=runs.SCENE):
     results = {}
     for scheme, _, _ in SCHEMES:
         d = os.path.join(out, scheme)
         code, summary = runs.run(binary, d, ["--scheme", scheme, "--nx", nx, "--cfl", cfl, "--mach", mach,
                                              "--hdx", hdx, "--max-iters", iters, "--relax", "fixed",
-                                             "--alpha", alpha, "--log-residuals", *extra])
+                                             "--alpha", alpha, "--log-residuals", *extra], scene=scene)
         results[scheme] = (d, code, summary)
     return results
 

@@ -2,19 +2,30 @@
 import csv
 import json
 import os
+import re
 import subprocess
 import sys
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 
+SCENE = "normal-impact"  # the studies' scene unless one is given
+
+
 def default_binary():
     return os.environ.get("IMPSPH", os.path.join(ROOT, "build", "driver", "impsph"))
 
 
-def run(binary, out, args, quiet=True, check=True):
-    """Runs `impsph run normal-impact ARGS --out OUT`; returns (exit code, summary dict or None)."""
-    cmd = [binary, "run", "normal-impact", *[str(a) for a in args], "--out", out]
+def scene_names(binary):
+    """The scenes this impsph offers, from `impsph run --help` (its positional `scene {a|b|c}`)."""
+    proc = subprocess.run([binary, "run", "--help"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    match = re.search(r"^\s*scene \{([^}]*)\}", proc.stdout, re.MULTILINE)
+    return match.group(1).split("|") if match else []
+
+
+def run(binary, out, args, quiet=True, check=True, scene=SCENE):
+    """Runs `impsph run SCENE ARGS --out OUT`; returns (exit code, summary dict or None)."""
+    cmd = [binary, "run", scene, *[str(a) for a in args], "--out", out]
     if quiet:
         cmd.append("--quiet")
     proc = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)

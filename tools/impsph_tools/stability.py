@@ -1,4 +1,4 @@
-"""Stability map on the 2D normal impact: every scheme at every CFL through t c0 = t_end.
+"""Stability map on a scene (the 2D normal impact by default): every scheme at every CFL through t c0 = t_end.
 
 A cell is stable when the run reaches t_end, diverged when the driver stops it (exit code 3: a
 non-finite value or a density the scheme cannot use) at t c0 = t_c0_end. Its colour is the
@@ -48,7 +48,7 @@ def _cell_text(row):
     return text
 
 
-def plot(rows, out, plt, nx, t_end):
+def plot(rows, out, plt, nx, t_end, scene="normal-impact"):
     """stability.png: schemes (rows) by CFL (columns), colour |drift|, diverged cells hatched."""
     from matplotlib.colors import LogNorm
     from matplotlib.patches import Rectangle
@@ -77,7 +77,7 @@ def plot(rows, out, plt, nx, t_end):
     ax.set_xticks(range(len(cfls)), [f"{c:g}" for c in cfls])
     ax.set_yticks(range(len(schemes)), schemes)
     ax.set_xlabel("CFL (dt = CFL h / c0)")
-    ax.set_title(f"Stability of the 2D normal impact (nx = {nx}, Ma {batch.MACH:g}) through t c0 = {t_end:g}\n"
+    ax.set_title(f"Stability of the 2D {scene} (nx = {nx}, Ma {batch.MACH:g}) through t c0 = {t_end:g}\n"
                  "colour and number: state-energy drift (E(t_end) - E0) / E0; "
                  "hatched: diverged (the step that failed);\n"
                  "res: worst IMP residual when steps ended unconverged at the iteration cap", fontsize=9)
