@@ -109,7 +109,7 @@ std::complex<double> midpoint_factor(double x) {
 // 7e-8 relative). Each measured step then matches the scheme's factor to 1e-5 in phase and
 // modulus: the rest is the wave's nonlinearity and the projection on moving particles, O(A^2)
 // = 1e-6 (measured 1e-7 to 2.5e-7), the fixed-point tolerance 1e-12, and the fit (exact for a
-// linear motion). The naive w_h dt is 1.3 % off the IMP's rotation at CFL 1, 44 % at CFL 10.
+// linear motion). The IMP's rotation is 1.2 % below the naive w_h dt at CFL 1, 43 % at CFL 10.
 TEST(AcousticWave, FrequencyAndAmplitudeFollowEachSchemesFactor) {
   const WaveRun ref = wave("rk4", 0.1, 100);
   const double w_h = std::arg(ref.step) / ref.dt, c0 = 10, k = 2 * 3.14159265358979323846;
