@@ -6,6 +6,7 @@
 #include <memory>
 #include <new>
 #include <stdexcept>
+#include <utility>
 
 #include <fmt/format.h>
 
@@ -18,8 +19,9 @@ namespace impsph {
 
 template <class Real, int Dim>
 struct Assembly {
-  explicit Assembly(const RunConfig& c) try : config(c), scene(make_scene(c.scene)), particles(scene.count) {
-    fill_particles();
+  explicit Assembly(const RunConfig& c) : Assembly(c, make_scene(c.scene)) {}
+  // A run of a scene made elsewhere (tests: scenes that are not in the registry).
+  Assembly(const RunConfig& c, Scene s) try : config(c), scene(std::move(s)), particles(scene.count) {
     try {
       const WendlandC2<Real, Dim> kernel{Real(scene.h)};
     } catch (const std::invalid_argument& e) {
@@ -35,12 +37,14 @@ struct Assembly {
     spec.h = scene.h;
     spec.terms = scene.terms;
     model = make_model<Real, Dim>(spec);
+    fill_particles();
     const double e0 = model->energies(particles).total();
     IntegratorSpec is;
     is.model = spec;
     is.integrator = c.integrator;
     is.solver = c.solver;
     is.neighbours = c.neighbours;
+    is.neighbours.domain = scene.domain;
     is.energy_scale = e0 > 0 ? e0 : 1.0;
     integrator = make_integrator<Real, Dim>(is, particles);
     dt = c.run.cfl * scene.h / scene.c0;
@@ -100,18 +104,24 @@ struct Assembly {
   double dt = 0, t_end = 0;  // in time
 
  private:
+  // The scene's particles; a density given by its pressure comes from the model's EOS.
   void fill_particles() {
     const auto x = particles[particles.x()], u = particles[particles.u()];
     Real* rho = particles[particles.rho()];
     Real* m = particles[particles.m()];
     for (std::size_t q = 0; q < scene.count; ++q) {
       const ParticleInit p = scene.particle(q);
+      const double density = p.rho > 0 ? p.rho : model->density(p.p);
+      if (!(density > 0) || !std::isfinite(density))
+        throw std::invalid_argument(fmt::format("{}: the pressure {:g} of particle {} has no density under the {} "
+                                                "EOS (a smaller --mach?)",
+                                                config.scene.name, p.p, q, config.model.eos));
       for (int d = 0; d < Dim; ++d) {
         x[d][q] = Real(p.x[std::size_t(d)]);
         u[d][q] = Real(p.u[std::size_t(d)]);
       }
-      rho[q] = Real(p.rho);
-      m[q] = Real(p.m);
+      rho[q] = Real(density);
+      m[q] = Real(density * p.volume);
     }
   }
 };

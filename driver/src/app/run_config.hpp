@@ -53,19 +53,10 @@ const options::Row<RunConfig>* find_option(const std::string& name);
 // the offending option.
 void validate(const RunConfig& c);
 
-// Where an option applies: every option that does not apply to every run is listed with the
-// schemes (and solvers, step control) it applies to.
-struct Applicability {
-  std::string option;  // "--alpha"
-  std::function<bool(const RunConfig&)> applies;
-  std::string where;   // "the IMP schemes with --solver relax"
-};
-const std::vector<Applicability>& option_applicability();
-// The options that apply to every run (the rest are in option_applicability()).
-const std::vector<std::string>& universal_options();
 // Refuses (std::invalid_argument) an option in given (as typed, "--alpha") that does not apply
-// to the configured run, naming it and where it applies. Options left at their defaults are
-// never refused.
+// to the configured run, naming it and where it applies: the rows' own rules (when_given: a
+// scene's option with another scene, a solver's with another solver, ...) and the run's (the
+// solver group belongs to the IMP schemes). Options left at their defaults are never refused.
 void check_applicable(const RunConfig& c, const std::vector<std::string>& given);
 
 // The most --threads accepted (a multiple of the machine's cores) and the machine's cores.

@@ -73,12 +73,14 @@ class Simulation final : public RunObserver<Real, Dim>, public Persistent {
         out_(cfg.output.out),
         energy_(run_.scene.c0, run_.scene.length),
         residuals_(cfg.output.log_residuals),
+        errors_(run_.scene.exact, run_.scene.c0, run_.scene.length),
         vtk_(out_, cfg.output.vtk_every),
         state_(*run_.loop),
         warnings_(std::move(warnings)),
         warnings_shown_(warnings_.size()) {
     RunLoop<Real, Dim>& loop = *run_.loop;
-    for (RunObserver<Real, Dim>* o : std::initializer_list<RunObserver<Real, Dim>*>{&energy_, &solver_, &residuals_, &vtk_, this})
+    for (RunObserver<Real, Dim>* o :
+         std::initializer_list<RunObserver<Real, Dim>*>{&energy_, &solver_, &residuals_, &errors_, &vtk_, this})
       loop.observe(o);
     if (ck) {
       for (Persistent* p : parts()) p->restore(*ck);
@@ -87,6 +89,7 @@ class Simulation final : public RunObserver<Real, Dim>, public Persistent {
       restarted_ = true;
     } else {
       energy_.start(loop);
+      errors_.start(loop);
     }
     // The scene's numbers, at its initial state (a restart's scene was checked when its run began;
     // what a checkpoint restores is checked by its reader and by the first step).
@@ -142,10 +145,11 @@ class Simulation final : public RunObserver<Real, Dim>, public Persistent {
   void restore(const CheckpointReader& r) override { wall_before_ = r.array<double>("wall_s", 1)[0]; }
 
  private:
-  std::vector<Persistent*> parts() { return {&state_, &energy_, &solver_, &residuals_, &vtk_, this}; }
+  std::vector<Persistent*> parts() { return {&state_, &energy_, &solver_, &residuals_, &errors_, &vtk_, this}; }
   std::vector<Table*> tables() {
     std::vector<Table*> t{&energy_, &solver_};
     if (residuals_.enabled()) t.push_back(&residuals_);
+    if (errors_.enabled()) t.push_back(&errors_);
     return t;
   }
 
@@ -163,9 +167,9 @@ class Simulation final : public RunObserver<Real, Dim>, public Persistent {
     CellListOptions<Real, Dim> opt;
     opt.radius = WendlandC2<Real, Dim>(Real(sc.h)).support;
     for (int d = 0; d < Dim; ++d) {
-      opt.boundary[d] = sc.boundary[std::size_t(d)];
-      opt.lo[d] = Real(sc.lo[std::size_t(d)]);
-      opt.hi[d] = Real(sc.hi[std::size_t(d)]);
+      opt.boundary[d] = sc.domain.boundary[std::size_t(d)];
+      opt.lo[d] = Real(sc.domain.lo[std::size_t(d)]);
+      opt.hi[d] = Real(sc.domain.hi[std::size_t(d)]);
     }
     std::size_t first = 0;
     const std::size_t alone = count_isolated<Real, Dim>(P[P.x()], P.size(), opt, &first);
@@ -429,6 +433,7 @@ class Simulation final : public RunObserver<Real, Dim>, public Persistent {
   EnergyTable<Real, Dim> energy_;
   SolverTable<Real, Dim> solver_;
   ResidualLog<Real, Dim> residuals_;
+  ErrorTable<Real, Dim> errors_;
   VtkSeries<Real, Dim> vtk_;
   RunState<Real, Dim> state_;
   std::string status_ = "running", message_;

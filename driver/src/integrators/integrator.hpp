@@ -61,8 +61,6 @@ struct SchemeEntry {
   const char* description;
 };
 const std::vector<SchemeEntry>& schemes();
-// False for an unknown name too.
-bool is_implicit(const std::string& scheme);
 
 template <class Real, int Dim>
 std::unique_ptr<Integrator<Real, Dim>> make_integrator(const IntegratorSpec& spec, Particles<Real, Dim>& P);

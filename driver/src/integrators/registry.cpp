@@ -32,6 +32,13 @@ bool is_implicit(const std::string& scheme) {
   return false;
 }
 
+std::string implicit_scheme_names() {
+  std::string n;
+  for (const auto& s : schemes())
+    if (s.implicit) n += (n.empty() ? "" : ", ") + std::string(s.name);
+  return n;
+}
+
 template <class Real, int Dim>
 std::unique_ptr<Integrator<Real, Dim>> make_integrator(const IntegratorSpec& spec, Particles<Real, Dim>& P) {
   const std::string& name = spec.integrator.scheme;

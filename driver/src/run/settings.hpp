@@ -31,6 +31,13 @@ inline const options::Table<RunControl>& run_control_options() {
   using S = RunControl;
   static const options::Table<S> rows = [] {
     options::Table<S> t;
+    const auto adaptive_only = [](const char* option) {
+      return [option](const S& s) {
+        return s.dt_control == DtControl::adaptive
+                   ? std::string()
+                   : std::string("--") + option + " applies to --dt-control adaptive, not --dt-control fixed";
+      };
+    };
     t.push_back(options::number("cfl", &S::cfl, "CFL number: dt = cfl h / c0 (adaptive: the largest step)")
                     .require<double>([](double v) { return std::isfinite(v) && v > 0; }, "be a finite number > 0"));
     t.push_back(options::number("t-end", &S::t_end, "end time in units of the scene's length / c0")
@@ -49,10 +56,12 @@ inline const options::Table<RunControl>& run_control_options() {
                            [](const S& s) {
                              return "--dt-min " + options::format(s.dt_min) + " is above the CFL " +
                                     options::format(s.cfl);
-                           }));
+                           })
+                    .when_given(adaptive_only("dt-min")));
     t.push_back(options::number("dt-grow-after", &S::dt_grow_after,
                                 "adaptive: double the step after this many accepted steps")
-                    .require<long long>([](long long v) { return v >= 1; }, "be >= 1"));
+                    .require<long long>([](long long v) { return v >= 1; }, "be >= 1")
+                    .when_given(adaptive_only("dt-grow-after")));
     return t;
   }();
   return rows;

@@ -53,6 +53,13 @@ xsimd::batch<T, A> log1p_of(const xsimd::batch<T, A>& x) {
   return xsimd::log1p(x);
 }
 
+inline float expm1_of(float x) { return std::expm1(x); }
+inline double expm1_of(double x) { return std::expm1(x); }
+template <class T, class A>
+xsimd::batch<T, A> expm1_of(const xsimd::batch<T, A>& x) {
+  return xsimd::expm1(x);
+}
+
 inline bool finite_of(float x) { return std::isfinite(x); }
 inline bool finite_of(double x) { return std::isfinite(x); }
 template <class T, class A>
