@@ -267,7 +267,7 @@ TEST(Options, EveryOptionSaysWhereItApplies) {
     for (const std::string solver : {"relax", "anderson", "newton"})
       for (auto relax : {impsph::Relaxation::fixed, impsph::Relaxation::automatic})
         for (auto control : {impsph::DtControl::adaptive, impsph::DtControl::fixed})
-          for (const std::string scene : impsph::scene_names())
+          for (const std::string& scene : impsph::scene_names())
             for (const std::string eos : {"linear", "tait"}) {
               impsph::RunConfig c;
               c.integrator.scheme = scheme;
