@@ -181,24 +181,30 @@ TEST(Relaxation, IsTheStationaryIteration) {
   EXPECT_DOUBLE_EQ(relax->relax_factor(), 0.4);
 }
 
+// Newton on the 20-unknown affine map from zero: the iterates' errors against its fixed point.
+std::vector<double> newton_errors(int krylov_dim, int iters) {
+  const int components = 2, n = 10, size = components * n;
+  const LinearMap g = skew_map(size, 0.5, 3.0, 5u);
+  const Eigen::MatrixXd I = Eigen::MatrixXd::Identity(size, size);
+  const Eigen::VectorXd zstar = (I - g.A).lu().solve(g.b);
+  SolverSettings s;
+  s.solver = "newton";
+  s.krylov_dim = krylov_dim;
+  PlainStore store(n);
+  auto newton = make_solver<double>(s, store, components);
+  const auto zs = iterate(*newton, store, components, g, Eigen::VectorXd::Zero(size), iters);
+  EXPECT_EQ(newton->counts().restarts, 0);  // every line search accepted a trial
+  std::vector<double> e;
+  for (const auto& z : zs) e.push_back((z - zstar).norm());
+  return e;
+}
+
 // Newton-Krylov on a linear map: F is affine and the directional differences are exact up to
 // rounding (eps ~ 1.5e-8: relative error ~ 1e-16 / 1.5e-8 ~ 1e-8 in J v), so each Newton step
 // reduces |F| by its forcing term: 0.3 first, then 0.9 (|F_k| / |F_k-1|)^2 (Eisenstat-Walker):
 // the convergence is superlinear, and six steps take the error below 1e-9 of its start.
 TEST(NewtonKrylov, ConvergesSuperlinearlyOnALinearMap) {
-  const int components = 2, n = 10, size = components * n;
-  const LinearMap g = skew_map(size, 0.5, 3.0, 5u);
-  const Eigen::MatrixXd I = Eigen::MatrixXd::Identity(size, size);
-  const Eigen::VectorXd zstar = (I - g.A).lu().solve(g.b);
-  const Eigen::VectorXd z0 = Eigen::VectorXd::Zero(size);
-  SolverSettings s;
-  s.solver = "newton";
-  s.krylov_dim = size;
-  PlainStore store(n);
-  auto newton = make_solver<double>(s, store, components);
-  const auto zs = iterate(*newton, store, components, g, z0, 6);
-  std::vector<double> e;
-  for (const auto& z : zs) e.push_back((z - zstar).norm());
+  const std::vector<double> e = newton_errors(20, 6);  // a Krylov space of the full size
   for (std::size_t k = 1; k < e.size(); ++k) {
     if (e[k - 1] > 1e-12 * e[0]) {
       EXPECT_LT(e[k], e[k - 1]) << k;  // above rounding
@@ -206,7 +212,14 @@ TEST(NewtonKrylov, ConvergesSuperlinearlyOnALinearMap) {
   }
   EXPECT_LT(e[3] / e[2], e[2] / e[1]);  // the rate improves step by step
   EXPECT_LT(e[6], 1e-9 * e[0]);
-  EXPECT_EQ(newton->counts().restarts, 0);  // every line search accepted a trial
+}
+
+// With a Krylov space far smaller than the system (4 of 20), GMRES restarts from the residual of
+// the Arnoldi relation; the inexact Newton steps still converge, more slowly: 1e-9 within 12.
+TEST(NewtonKrylov, RestartedGmresStillConverges) {
+  const std::vector<double> e = newton_errors(4, 12);
+  EXPECT_LT(e[12], 1e-9 * e[0]);
+  EXPECT_LT(e[4], 0.5 * e[0]);  // progress from the start
 }
 
 }  // namespace

@@ -219,19 +219,13 @@ class NewtonKrylov final : public FixedPointSolver<Real> {
   }
   // v -= sum_j h_j basis_j
   void subtract(const Fields& v, const std::vector<double>& h, std::size_t n) const {
-    const auto vp = ptrs(v);
     std::vector<std::vector<Real*>> bs;
-    for (std::size_t j = 0; j < h.size(); ++j) bs.push_back(ptrs(basis_[j]));
-    const long long m = (long long)n;
-    for (int c = 0; c < k_; ++c) {
-      Real* vc = vp[std::size_t(c)];
-#pragma omp parallel for schedule(static)
-      for (long long i = 0; i < m; ++i) {
-        double x = double(vc[i]);
-        for (std::size_t j = 0; j < h.size(); ++j) x -= h[j] * double(bs[j][std::size_t(c)][i]);
-        vc[i] = Real(x);
-      }
+    std::vector<double> minus;
+    for (std::size_t j = 0; j < h.size(); ++j) {
+      bs.push_back(ptrs(basis_[j]));
+      minus.push_back(-h[j]);
     }
+    block_ops::add_combination(ptrs(v), bs, minus, n);
   }
 
   // Restarted GMRES(m) for J_F delta = -F in weighted variables, from delta = 0, to
@@ -307,18 +301,9 @@ class NewtonKrylov final : public FixedPointSolver<Real> {
         y[std::size_t(i)] = H[std::size_t(i)][std::size_t(i)] != 0 ? s / H[std::size_t(i)][std::size_t(i)] : 0.0;
       }
       {
-        const auto d = ptrs(step_);
         std::vector<std::vector<Real*>> bs;
         for (int j = 0; j < used; ++j) bs.push_back(ptrs(basis_[std::size_t(j)]));
-        for (int c = 0; c < k_; ++c) {
-          Real* dc = d[std::size_t(c)];
-#pragma omp parallel for schedule(static)
-          for (long long i = 0; i < nn; ++i) {
-            double x = double(dc[i]);
-            for (int j = 0; j < used; ++j) x += y[std::size_t(j)] * double(bs[std::size_t(j)][std::size_t(c)][i]);
-            dc[i] = Real(x);
-          }
-        }
+        block_ops::add_combination(ptrs(step_), bs, y, n);
       }
       const double res = std::fabs(e[std::size_t(used)]);
       if (res <= goal || cycle + 1 == max_cycles) break;
@@ -332,19 +317,19 @@ class NewtonKrylov final : public FixedPointSolver<Real> {
         coef[std::size_t(i)] = cs[std::size_t(i)] * c1 - sn[std::size_t(i)] * c2;
         coef[std::size_t(i) + 1] = sn[std::size_t(i)] * c1 + cs[std::size_t(i)] * c2;
       }
+      // The new first vector, sum_j coef_j v_j, built in v_m (free: its old value is among the
+      // terms only when used = m, and add_combination reads each element before writing it).
       const Fields& scratch = basis_[std::size_t(m_)];
       {
         std::vector<std::vector<Real*>> bs;
         for (int j = 0; j <= used; ++j) bs.push_back(ptrs(basis_[std::size_t(j)]));
-        const auto sp = ptrs(scratch);
-        for (int c = 0; c < k_; ++c) {
-          Real* sc = sp[std::size_t(c)];
-#pragma omp parallel for schedule(static)
-          for (long long i = 0; i < nn; ++i) {
-            double x = 0;
-            for (int j = 0; j <= used; ++j) x += coef[std::size_t(j)] * double(bs[std::size_t(j)][std::size_t(c)][i]);
-            sc[i] = Real(x);
-          }
+        std::vector<double> c2(coef.begin(), coef.end());
+        if (used == m_) {
+          c2[std::size_t(m_)] -= 1.0;  // scratch += sum c v - scratch: its own term enters once
+          block_ops::add_combination(ptrs(scratch), bs, c2, n);
+        } else {
+          for (Real* c : ptrs(scratch)) std::fill(c, c + n, Real(0));
+          block_ops::add_combination(ptrs(scratch), bs, c2, n);
         }
       }
       for (int c = 0; c < k_; ++c) {
