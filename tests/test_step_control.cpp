@@ -10,6 +10,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "run/run_loop.hpp"
 #include "run_impsph.hpp"
 
 namespace {
@@ -45,7 +46,7 @@ std::size_t column(const std::vector<std::string>& header, const std::string& na
 // the rejected attempts leave nothing behind (dt 4 h/c0 / 4 is h/c0 exactly, powers of two).
 TEST(StepControl, RejectedAttemptsLeaveNoTrace) {
   const fs::path a = scratch("adaptive"), b = scratch("fixed");
-  const std::string common = "run normal-impact --nx 20 --steps 1 --max-iters 50 --quiet ";
+  const std::string common = "run normal-impact --nx 20 --steps 1 --solver relax --max-iters 50 --quiet ";
   Result r = impsph::test::run_impsph(common + "--cfl 4 --dt-grow-after 100 --out " + a.string());
   ASSERT_EQ(r.code, 0) << r.output;
   r = impsph::test::run_impsph(common + "--cfl 1 --dt-control fixed --out " + b.string());
@@ -71,7 +72,7 @@ TEST(StepControl, RejectedAttemptsLeaveNoTrace) {
 TEST(StepControl, StepGrowsBackAndNeverExceedsTheRequestedCfl) {
   const fs::path d = scratch("grow");
   const Result r = impsph::test::run_impsph(
-      "run normal-impact --nx 20 --cfl 0.75 --steps 12 --dt-grow-after 2 --max-iters 18 --quiet --out " + d.string());
+      "run normal-impact --nx 20 --cfl 0.75 --steps 12 --solver relax --dt-grow-after 2 --max-iters 18 --quiet --out " + d.string());
   ASSERT_EQ(r.code, 0) << r.output;
   const auto s = rows(d / "solver.csv");
   const std::size_t dt_col = column(s[0], "dt"), conv = column(s[0], "converged");
@@ -99,7 +100,7 @@ TEST(StepControl, StepGrowsBackAndNeverExceedsTheRequestedCfl) {
 TEST(StepControl, BelowTheSmallestStepTheRunStops) {
   const fs::path d = scratch("dtmin");
   const Result r = impsph::test::run_impsph(
-      "run normal-impact --nx 20 --cfl 4 --dt-min 2 --max-iters 50 --quiet --out " + d.string());
+      "run normal-impact --nx 20 --cfl 4 --dt-min 2 --solver relax --max-iters 50 --quiet --out " + d.string());
   EXPECT_EQ(r.code, 3) << r.output;
   EXPECT_NE(r.output.find("--dt-min"), std::string::npos) << r.output;
   const auto j = nlohmann::json::parse(slurp(d / "summary.json"));
@@ -121,3 +122,43 @@ TEST(StepControl, ExplicitSchemesRetryUnphysicalSteps) {
 }
 
 }  // namespace
+
+namespace impsph {
+namespace {
+
+// The controller alone: a doubling that is rejected at once doubles the wait before the next
+// one (4, 8, 16 accepted steps), an accepted doubling resets it to --dt-grow-after.
+TEST(StepControl, FailedDoublingsWaitLongerBeforeTheNext) {
+  RunControl rc;
+  rc.cfl = 8;
+  rc.dt_grow_after = 4;
+  StepController c(rc, 8.0, 1.0);
+  ASSERT_TRUE(c.reject());  // CFL 8 fails: 4
+  // Accepted steps until the controller doubles dt again.
+  const auto steps_to_double = [&c] {
+    const double before = c.dt();
+    int k = 0;
+    while (c.dt() == before && k < 1000) {
+      c.accept(c.dt());
+      ++k;
+    }
+    return k;
+  };
+  EXPECT_EQ(steps_to_double(), 4);
+  ASSERT_TRUE(c.reject());  // the doubling to 8 fails
+  EXPECT_EQ(steps_to_double(), 8);
+  ASSERT_TRUE(c.reject());
+  EXPECT_EQ(steps_to_double(), 16);
+  c.accept(c.dt());  // this doubling holds: the wait is back to 4 (at CFL 8 = the cap: none)
+  ASSERT_TRUE(c.reject());  // a later failure of a held step size does not lengthen the wait
+  EXPECT_EQ(steps_to_double(), 4);
+  // The wait never exceeds 64 --dt-grow-after.
+  for (int k = 0; k < 10; ++k) {
+    steps_to_double();
+    ASSERT_TRUE(c.reject());
+  }
+  EXPECT_EQ(steps_to_double(), 64 * 4);
+}
+
+}  // namespace
+}  // namespace impsph

@@ -22,7 +22,8 @@ struct CheckpointError : std::invalid_argument {
 };
 
 // 3: the tables are recorded by length and checksum (they are appended to their files).
-inline constexpr std::uint32_t checkpoint_version = 3;
+// 4: the step controller also keeps its growth wait (control.counts has five entries).
+inline constexpr std::uint32_t checkpoint_version = 4;
 
 class CheckpointWriter {
  public:

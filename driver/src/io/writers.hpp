@@ -339,8 +339,8 @@ class RunState final : public Persistent {
     loop_.stats.iters_max = int(counts[5]);
     loop_.stats.worst_residual = r.array<double>("worst_residual", 1)[0];
     const auto cr = r.array<double>("control.reals", 3);
-    const auto cc = r.array<long>("control.counts", 3);
-    loop_.control.set_state({cr[0], cr[1], cr[2]}, {cc[0], cc[1], cc[2]});
+    const auto cc = r.array<long>("control.counts", 5);
+    loop_.control.set_state({cr[0], cr[1], cr[2]}, {cc[0], cc[1], cc[2], cc[3], cc[4]});
     const auto id = r.array<std::uint32_t>("id", P.size());
     std::vector<bool> seen(P.size(), false);
     for (std::size_t i = 0; i < P.size(); ++i) {

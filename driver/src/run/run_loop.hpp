@@ -47,7 +47,10 @@ struct RunStats {
 };
 
 // The step size of the next attempt. Adaptive: halved after a rejected attempt, doubled after
-// grow_after accepted steps, between dt_min and the requested dt.
+// grow_after accepted steps, between dt_min and the requested dt. A doubling whose first attempt
+// is rejected doubles the wait before the next one (up to 64 grow_after), and an accepted
+// doubling resets it: a flow that holds a step size for long does not pay a failed attempt every
+// grow_after steps (at CFL 10 on the normal impact those were 14 % of the sweeps).
 class StepController {
  public:
   StepController() = default;
@@ -58,6 +61,7 @@ class StepController {
         dt_min_(c.effective_dt_min() * dt_unit),
         unit_(dt_unit),
         grow_after_(c.dt_grow_after),
+        wait_(grow_after_),
         dt_(dt_max_) {}
 
   bool adaptive() const { return adaptive_; }
@@ -92,15 +96,20 @@ class StepController {
     dt_ *= 0.5;
     since_change_ = 0;
     ++rejected_;
+    if (just_grown_) wait_ = std::min(2 * wait_, max_wait_factor * grow_after_);
+    just_grown_ = false;
     return true;
   }
   void accept(double dt) {
     ++accepted_;
     sum_dt_ += dt;
     min_dt_ = accepted_ == 1 ? dt : std::min(min_dt_, dt);
-    if (adaptive_ && ++since_change_ >= grow_after_ && dt_ < dt_max_) {
+    if (just_grown_) wait_ = grow_after_;
+    just_grown_ = false;
+    if (adaptive_ && ++since_change_ >= wait_ && dt_ < dt_max_) {
       dt_ = std::min(2 * dt_, dt_max_);
       since_change_ = 0;
+      just_grown_ = true;
     }
   }
 
@@ -113,14 +122,16 @@ class StepController {
 
   // What a restart must continue with.
   std::array<double, 3> state_reals() const { return {dt_, sum_dt_, min_dt_}; }
-  std::array<long, 3> state_counts() const { return {since_change_, rejected_, accepted_}; }
-  void set_state(const std::array<double, 3>& r, const std::array<long, 3>& c) {
+  std::array<long, 5> state_counts() const { return {since_change_, rejected_, accepted_, wait_, just_grown_}; }
+  void set_state(const std::array<double, 3>& r, const std::array<long, 5>& c) {
     dt_ = r[0];
     sum_dt_ = r[1];
     min_dt_ = r[2];
     since_change_ = c[0];
     rejected_ = c[1];
     accepted_ = c[2];
+    wait_ = c[3];
+    just_grown_ = c[4] != 0;
   }
 
  private:
@@ -129,7 +140,10 @@ class StepController {
   int max_iters_ = 0;
   std::vector<double> best_;  // the best residual of the attempt after each iteration
   double dt_max_ = 0, dt_min_ = 0, unit_ = 1;
+  static constexpr long max_wait_factor = 64;
   long grow_after_ = 4;
+  long wait_ = 4;             // accepted steps before the next doubling
+  bool just_grown_ = false;   // the present dt is a doubling not yet accepted
   double dt_ = 0, sum_dt_ = 0, min_dt_ = 0;
   long since_change_ = 0, rejected_ = 0, accepted_ = 0;
 };
