@@ -55,9 +55,11 @@ struct TestRun : Assembly<Real, Dim>, RunObserver<Real, Dim> {
   RunStats st;
 };
 
-// The normal impact at nx 20, converged tightly (tol 1e-13), every step at the given CFL.
+// The normal impact at nx 20, converged tightly (tol 1e-13) by plain relaxation, every step at the
+// given CFL.
 inline RunConfig tight(const std::string& scheme, double cfl = 1.0) {
   RunConfig c;
+  c.solver.solver = "relax";
   c.run.dt_control = DtControl::fixed;
   c.scene.nx = 20;
   c.run.cfl = cfl;

@@ -163,7 +163,7 @@ INSTANTIATE_TEST_SUITE_P(
                       BadInput{"normal-impact --scheme rk4 --max-iters 5", "--max-iters applies"},
                       BadInput{"normal-impact --scheme heun --solver relax", "--solver applies"},
                       BadInput{"normal-impact --solver anderson --alpha 0.5", "with --solver relax"},
-                      BadInput{"normal-impact --anderson-depth 4", "with --solver anderson"},
+                      BadInput{"normal-impact --solver relax --anderson-depth 4", "with --solver anderson"},
                       BadInput{"normal-impact --scheme heun --anderson-damping 0.5", "--anderson-damping applies"},
                       BadInput{"normal-impact --mindec 1.5", "--relax auto"},
                       BadInput{"normal-impact --solver anderson --relax auto", "--relax applies"},
@@ -200,7 +200,7 @@ INSTANTIATE_TEST_SUITE_P(
 // An IMP that leaves the mid-point rule's domain: the hint names the solver and relaxation.
 TEST(Cli, ImpDivergenceNamesTheSolverOptions) {
   const fs::path out = scratch("diverge_imp");
-  const Result r = impsph("run normal-impact --nx 20 --cfl 20 --max-iters 200 --dt-control fixed --quiet --out " +
+  const Result r = impsph("run normal-impact --nx 20 --cfl 20 --solver relax --max-iters 200 --dt-control fixed --quiet --out " +
                           out.string());
   ASSERT_EQ(r.code, 3) << r.output;
   EXPECT_NE(r.output.find("--solver anderson"), std::string::npos) << r.output;

@@ -62,6 +62,7 @@ TEST(ImpGeometric, BoundedDriftAtCfl10) {
   c.scene.nx = 40;
   c.run.cfl = 10;
   c.integrator.max_iters = 1600;
+  c.solver.solver = "relax";
   c.solver.alpha = 0.99;
   c.solver.relax = Relaxation::fixed;
   c.output.out = "unused";

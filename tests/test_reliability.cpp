@@ -75,7 +75,7 @@ INSTANTIATE_TEST_SUITE_P(
         SchemeCase{"imp_arithmetic", "normal-impact --nx 20 --scheme imp-arithmetic --cfl 1 --tol 1e-10"},
         SchemeCase{"imp_anderson", "normal-impact --nx 20 --scheme imp-geometric --solver anderson --cfl 3 --tol 1e-10"},
         SchemeCase{"imp_auto_relax",
-                   "normal-impact --nx 20 --scheme imp-geometric --relax auto --alpha 0.5 --mindec 1.5 --cfl 2"},
+                   "normal-impact --nx 20 --scheme imp-geometric --solver relax --relax auto --alpha 0.5 --mindec 1.5 --cfl 2"},
         SchemeCase{"symplectic", "normal-impact --nx 20 --scheme symplectic --cfl 0.2"},
         SchemeCase{"heun", "normal-impact --nx 20 --scheme heun --cfl 0.2"},
         SchemeCase{"rk4", "normal-impact --nx 20 --scheme rk4 --cfl 0.2"},
@@ -91,10 +91,11 @@ INSTANTIATE_TEST_SUITE_P(
 
 // The same run on 1 and 2 threads writes the same energy.csv (and error.csv), byte for byte.
 TEST(Determinism, EnergyTableDoesNotDependOnThreads) {
-  for (const char* args : {"normal-impact --scheme imp-geometric --cfl 2 --alpha 0.5 --tol 1e-10",
+  for (const char* args : {"normal-impact --scheme imp-geometric --cfl 2 --solver relax --alpha 0.5 --tol 1e-10",
                            "normal-impact --scheme imp-geometric --solver anderson --cfl 5 --tol 1e-8",
                            "normal-impact --scheme rk4 --cfl 0.2", "acoustic-wave --solver anderson --cfl 3 --tol 1e-10",
-                           "taylor-green --cfl 2 --alpha 0.5 --tol 1e-10"}) {
+                           "taylor-green --cfl 2 --solver relax --alpha 0.5 --tol 1e-10",
+                           "normal-impact --solver newton --cfl 2 --tol 1e-8"}) {
     const fs::path one = scratch("t1"), two = scratch("t2");
     const std::string common = std::string("run ") + args + " --nx 24 --steps 12 --quiet";
     ASSERT_EQ(impsph(common + " --threads 1 --out " + one.string()), 0);
@@ -301,6 +302,7 @@ TEST(Options, ApplicabilityOfGivenOptions) {
   for (const char* o : {"--alpha", "--positions", "--tol", "--anderson-depth", "--mindec", "--solver"})
     EXPECT_THROW(impsph::check_applicable(c, {o}), std::invalid_argument) << o;
   c.integrator.scheme = "imp-geometric";
+  c.solver.solver = "relax";
   EXPECT_NO_THROW(impsph::check_applicable(c, {"--alpha", "--positions", "--tol", "--relax"}));
   EXPECT_THROW(impsph::check_applicable(c, {"--anderson-damping"}), std::invalid_argument);
   c.solver.solver = "anderson";

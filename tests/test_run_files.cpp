@@ -346,7 +346,7 @@ TEST(Limits, AdaptiveRunStopsAtMaxSteps) {
   const fs::path out = scratch("adaptive_limit");
   // At CFL 4 relaxation with alpha 0 fails and the step is cut to CFL 1 (or below): the 4 steps
   // planned to t c0 = 1.6 become 16 or more.
-  const Result r = impsph("run normal-impact --nx 20 --cfl 4 --t-end 1.6 --max-iters 50 --dt-grow-after 100 "
+  const Result r = impsph("run normal-impact --nx 20 --cfl 4 --t-end 1.6 --solver relax --max-iters 50 --dt-grow-after 100 "
                           "--max-steps 8 --quiet --out " + out.string());
   EXPECT_EQ(r.code, 1) << r.output;
   EXPECT_NE(r.output.find("--max-steps 8"), std::string::npos) << r.output;

@@ -168,6 +168,7 @@ TEST(Relaxation, IsTheStationaryIteration) {
   const Eigen::VectorXd zstar = (I - g.A).lu().solve(g.b);
   const Eigen::VectorXd z0 = Eigen::VectorXd::Constant(size, 0.3);
   SolverSettings s;
+  s.solver = "relax";
   s.alpha = 0.4;
   PlainStore store(n);
   auto relax = make_solver<double>(s, store, components);

@@ -110,7 +110,7 @@ def driver_args(run, nx, t_end, vtk_every=0):
     args = [*run.line.args, "--nx", nx, "--mach", MACH, "--cfl", f"{run.cfl:g}", "--t-end", f"{t_end:g}",
             "--threads", 1]
     if run.line.solver == "relax":
-        args += ["--relax", "fixed", "--alpha", f"{run.alpha:.6g}"]
+        args += ["--solver", "relax", "--relax", "fixed", "--alpha", f"{run.alpha:.6g}"]
     elif run.line.solver == "anderson":
         args += ["--solver", "anderson"]  # the driver's default depth and damping
     if run.line.solver:

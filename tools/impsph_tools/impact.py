@@ -13,7 +13,7 @@ def run_impact(binary, out, nx, cfl, iters, alpha, mach, hdx, extra=(), scene=ru
     for scheme, _, _ in SCHEMES:
         d = os.path.join(out, scheme)
         code, summary = runs.run(binary, d, ["--scheme", scheme, "--nx", nx, "--cfl", cfl, "--mach", mach,
-                                             "--hdx", hdx, "--max-iters", iters, "--relax", "fixed",
+                                             "--hdx", hdx, "--max-iters", iters, "--solver", "relax", "--relax", "fixed",
                                              "--alpha", alpha, "--log-residuals", *extra], scene=scene)
         results[scheme] = (d, code, summary)
     return results

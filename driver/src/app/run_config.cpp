@@ -91,7 +91,7 @@ void validate(const RunConfig& c) {
   if (c.machine.threads > thread_cap())
     throw std::invalid_argument(fmt::format("--threads {} is far more than the {} cores of this machine (at most {})",
                                             c.machine.threads, machine_cores(), thread_cap()));
-  if (!is_implicit(c.integrator.scheme) && c.solver.solver != "relax")
+  if (!is_implicit(c.integrator.scheme) && c.solver.solver != SolverSettings{}.solver)
     throw std::invalid_argument(fmt::format("--solver applies to the IMP schemes, not {}", c.integrator.scheme));
 }
 

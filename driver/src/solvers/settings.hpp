@@ -13,13 +13,13 @@ namespace impsph {
 enum class Relaxation { fixed, automatic };
 
 struct SolverSettings {
-  std::string solver = "relax";
+  std::string solver = "anderson";
   Relaxation relax = Relaxation::fixed;
   double alpha = 0.0;   // relaxation factor (auto: its starting value f0)
   double mindec = 0.2;  // auto: f grows after an iteration whose residual fell by less than this factor
   double inc = 0.25;    // auto: f <- inc + (1 - inc) f
-  int anderson_depth = 10;
-  double anderson_damping = 0.5;
+  int anderson_depth = 20;
+  double anderson_damping = 0.7;
   int krylov_dim = 30;  // Newton-Krylov: GMRES restart length
 };
 
