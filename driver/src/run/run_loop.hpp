@@ -73,9 +73,12 @@ class StepController {
   }
   // Whether an attempt is hopeless after iteration `it` with this residual: from the 9th
   // iteration on, the best residual's rate of decrease over the last four iterations, carried
-  // forward, would need more than twice max_iters to reach tol (twice: Anderson's and Newton's
-  // rates vary, and a wrong verdict costs a retry at half the step). An adaptive run then rejects
-  // the attempt at once instead of spending the rest of the budget on a step it would retry.
+  // forward, would need more than hopeless_margin times max_iters to reach tol (a margin:
+  // Anderson's and Newton's rates vary, and a wrong verdict costs a retry at half the step). An
+  // adaptive run then rejects the attempt at once instead of spending the rest of the budget on
+  // a step it would retry. Measured at requested CFL 10 on the normal impact (nx 100, Anderson):
+  // margins 2, 1.5, 1.25, 1 cost 2412, 2412, 2328, 2293 sweeps with the same accepted steps.
+  static constexpr double hopeless_margin = 1.25;
   bool hopeless(int it, double residual) {
     if (it == 0) best_.clear();
     best_.push_back(best_.empty() ? residual : std::min(best_.back(), residual));
@@ -85,7 +88,7 @@ class StepController {
     if (!(now > tol_) || !(before > 0)) return false;
     const double rate = std::pow(now / before, 1.0 / window);
     if (!(rate < 1)) return true;
-    return double(it) + std::log(tol_ / now) / std::log(rate) > 2.0 * double(max_iters_);
+    return double(it) + std::log(tol_ / now) / std::log(rate) > hopeless_margin * double(max_iters_);
   }
   // The next attempt's dt, at most cap (what is left to the end).
   double next(double cap) const { return adaptive_ && dt_ < cap ? dt_ : cap; }
