@@ -1,9 +1,10 @@
 #!/usr/bin/python3
 """impsph studies: run the driver and chart the results.
 
-  study.py impact    [SCENE] --out DIR [--full]              the paper's Fig. 1 and Fig. 2 (old vs new IMP, CFL 10)
+  study.py impact    [SCENE] --out DIR [--full] [--preset aquagpusph]   Fig. 1 and Fig. 2 (old vs new IMP, CFL 10)
   study.py accuracy  [SCENE] --out DIR [--full] [--jobs N]   accuracy against cost of every scheme (CFL, tol, caps)
   study.py stability [SCENE] --out DIR [--full] [--jobs N]   scheme x CFL stability map through t c0 = 3
+  study.py cost      --out DIR [--sizes 100:3,316:1]         sweeps and wall per t c0, defaults against relaxation
 
 SCENE is any scene of `impsph run --help` (normal-impact unless given, acoustic-wave, taylor-green, ...).
 
@@ -17,7 +18,7 @@ import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-from impsph_tools import accuracy, batch, impact, runs, stability  # noqa: E402
+from impsph_tools import accuracy, batch, cost, impact, runs, stability  # noqa: E402
 
 
 def matplotlib_pyplot():
@@ -29,22 +30,39 @@ def matplotlib_pyplot():
 
 def cmd_impact(a):
     os.makedirs(a.out, exist_ok=True)
-    nx = a.nx or (200 if a.full else 100)
-    results = impact.run_impact(a.impsph, a.out, nx=nx, cfl=a.cfl, iters=a.iters, alpha=a.alpha, mach=a.mach,
-                                hdx=a.hdx, scene=a.scene)
-    for scheme, (_, code, s) in results.items():
-        print(f"{scheme}: status {s['status']}, steps {s['steps']}, state drift {s['drift_state']:+.3e}, "
-              f"integrated drift {s['drift_int']:+.3e}, max |E - E_int|/E0 {s['max_state_vs_int']:.3e}, "
-              f"worst residual {s['residual_worst']:.2e}, {s['wall_s']:.1f} s")
+    preset = impact.PRESETS.get(a.preset, {})
+    nx = a.nx or preset.get("nx") or (200 if a.full else 100)
+    hdx = a.hdx or preset.get("hdx", 2.0)
+    mach = a.mach or preset.get("mach", 0.1)
+    panels = preset.get("panels", ("converged", "paper"))
+    t0 = time.monotonic()
+    results = impact.run_impact(a.impsph, a.out, nx=nx, cfl=a.cfl, iters=a.iters, alpha=a.alpha, mach=mach,
+                                hdx=hdx, tol=a.tol, panels=panels, t_end=a.t_end, threads=a.threads, scene=a.scene)
+    for panel, (caption, per_scheme) in results.items():
+        print(f"{panel}: {caption}")
+        for scheme, (d, code, s) in per_scheme.items():
+            per_t = s["sweeps"] / s["t_c0"] if s["t_c0"] > 0 else float("nan")
+            print(f"  {scheme}: status {s['status']}, steps {s['steps']} (cfl mean {s['cfl_mean']:.3g}), "
+                  f"state drift {s['drift_state']:+.3e} (max {impact.max_state_drift(d):.3e}), "
+                  f"integrated drift {s['drift_int']:+.3e}, worst residual {s['residual_worst']:.2e}, "
+                  f"{s['sweeps']} sweeps ({per_t:.0f} per t c0), {s['wall_s']:.1f} s")
     files = impact.plot_impact(results, a.out, matplotlib_pyplot())
     for f in files:
         print("wrote", f)
-    return 0 if all(code == 0 for _, code, _ in results.values()) else 3
+    print(f"wall time {time.monotonic() - t0:.0f} s")
+    verdicts = impact.checks(results)
+    for text, holds in verdicts:
+        print(("holds: " if holds else "FAILS: ") + text)
+    if any(code != 0 for _, per in results.values() for _, code, _ in per.values()):
+        return 3
+    return 0 if all(holds for _, holds in verdicts) else 1
 
 
 def study_lines(a, start_positions=False):
     new_imp = "imp-geometric" in a.schemes
-    return batch.study_lines(a.schemes, new_imp and batch.has_anderson(a.impsph), new_imp and start_positions)
+    anderson = batch.has_anderson(a.impsph)
+    return batch.study_lines(a.schemes, new_imp and anderson, new_imp and start_positions,
+                             adaptive=a.adaptive and anderson)
 
 
 def cmd_accuracy(a):
@@ -87,6 +105,29 @@ def cmd_stability(a):
     return 0
 
 
+def cmd_cost(a):
+    os.makedirs(a.out, exist_ok=True)
+    t0 = time.monotonic()
+    rows = cost.run_all(a.impsph, a.out, a.sizes, a.cfl, a.threads)
+    csv_path = os.path.join(a.out, "cost.csv")
+    batch.write_rows(csv_path, cost.CSV_HEADER, rows)
+    header = (f"# Cost per simulated time: 2D normal impact, requested CFL {a.cfl:g}, Ma {batch.MACH:g}, "
+              f"mid-point positions\n\n{len(rows)} runs in {time.monotonic() - t0:.0f} s, {a.threads} thread(s) each.")
+    files = [csv_path, write_report(os.path.join(a.out, "cost.md"), cost.report(rows, "impsph", a.cfl, header))]
+    for f in files:
+        print("wrote", f)
+    return 0
+
+
+def size_list(text):
+    """nx:t_end pairs, e.g. 100:3,316:1."""
+    out = []
+    for item in (v for v in text.split(",") if v):
+        nx, _, t_end = item.partition(":")
+        out.append((int(nx), float(t_end or 3)))
+    return out
+
+
 def write_report(path, text):
     with open(path, "w") as f:
         f.write(text)
@@ -126,6 +167,8 @@ def add_batch_options(s, cfls, t_end):
     s.add_argument("--schemes", type=scheme_list, default=list(batch.ALL_SCHEMES), help="comma-separated schemes")
     s.add_argument("--start-positions", action=argparse.BooleanOptionalAction, default=True,
                    help="add the new IMP with positions held at the step start (default: yes)")
+    s.add_argument("--adaptive", action=argparse.BooleanOptionalAction, default=True,
+                   help="add the driver's defaults (Anderson, adaptive steps) for each IMP and rk4 (default: yes)")
 
 
 def main(argv=None):
@@ -137,12 +180,25 @@ def main(argv=None):
     s.add_argument("--out", required=True)
     s.add_argument("--full", action="store_true", help="paper-scale resolution")
     s.add_argument("--nx", type=int, default=0, help="override the resolution")
-    s.add_argument("--cfl", type=float, default=10.0)
-    s.add_argument("--iters", type=int, default=1600)
-    s.add_argument("--alpha", type=float, default=0.99)
-    s.add_argument("--mach", type=float, default=0.1)
-    s.add_argument("--hdx", type=float, default=2.0)
+    s.add_argument("--cfl", type=float, default=10.0, help="the requested CFL of both panels (default 10)")
+    s.add_argument("--tol", type=float, default=1e-8, help="converged panel: the fixed-point tolerance")
+    s.add_argument("--iters", type=int, default=1600, help="paper panel: relaxed iterations per step")
+    s.add_argument("--alpha", type=float, default=0.99, help="paper panel: relaxation factor")
+    s.add_argument("--mach", type=float, default=0, help="U / c0 (default 0.1, or the preset's)")
+    s.add_argument("--hdx", type=float, default=0, help="h / dx (default 2, or the preset's)")
+    s.add_argument("--t-end", type=float, default=3.0, help="end time in t c0 (default 3)")
+    s.add_argument("--threads", type=int, default=0, help="threads per run (default: the driver's)")
+    s.add_argument("--preset", choices=sorted(impact.PRESETS),
+                   help="aquagpusph: the paper's own runs (nx 400, h = 4 dx, Ma 0.01), paper panel only; minutes")
     s.set_defaults(func=cmd_impact)
+
+    s = sub.add_parser("cost", help="sweeps and wall time per t c0: defaults against the paper's relaxation")
+    s.add_argument("--out", required=True)
+    s.add_argument("--sizes", type=size_list, default=[(100, 3.0), (316, 1.0)],
+                   help="nx:t_end pairs (default 100:3,316:1, i.e. N = 1e4 and 1e5)")
+    s.add_argument("--cfl", type=float, default=10.0)
+    s.add_argument("--threads", type=int, default=2)
+    s.set_defaults(func=cmd_cost, scene=runs.SCENE)
 
     s = sub.add_parser("accuracy", help="accuracy against cost of every scheme")
     add_batch_options(s, [0.1, 0.2, 0.5, 1, 2, 5, 10], t_end=1.0)

@@ -53,9 +53,19 @@ class Studies(unittest.TestCase):
         study("stability", "--out", self.out, "--jobs", "2", *TINY)
         header, rows = read_rows(os.path.join(self.out, "stability.csv"))
         self.assertEqual(header, stability.CSV_HEADER)
-        # rk4, imp-geometric, its start-positions variant (+ anderson with mid and with start positions)
-        lines = 3 + 2 * batch.has_anderson(BINARY)
+        # rk4, imp-geometric, its start-positions variant (+ anderson with mid and with start positions,
+        # and the driver's defaults, adaptive, for rk4 and the new IMP with both positions)
+        lines = 3 + 5 * batch.has_anderson(BINARY)
         self.assertEqual(len(rows), lines * 2)
+        for r in rows:  # a cell holds exactly when the run did what was asked and kept the energy
+            expected = (r["status"] == "ok" and int(r["unconverged_steps"]) == 0 and
+                        abs(float(r["drift_state"])) <= stability.HOLD_DRIFT)
+            self.assertEqual(r["holds"] == "True", expected, r)
+        # Adaptive rk4 at CFL 8 does not diverge: its step is cut (far) below the requested CFL.
+        if batch.has_anderson(BINARY):
+            cut = next(r for r in rows if r["scheme"] == "rk4, adaptive" and float(r["cfl"]) == 8)
+            self.assertEqual(cut["status"], "ok")
+            self.assertLess(float(cut["cfl_mean"]), 8)
         self.assertTrue(all(r["status"] in ("ok", "diverged") for r in rows))
         rk4 = {float(r["cfl"]): r for r in rows if r["scheme"] == "rk4"}
         self.assertEqual(float(rk4[0.5]["t_c0_end"]), 0.5)
@@ -87,7 +97,9 @@ class Studies(unittest.TestCase):
         self.assertEqual(header, accuracy.CSV_HEADER)
         imp_rows = 2 + 1 + 1  # CFL sweep, tolerance sweep, cap sweep
         imp_lines = 2 + 2 * batch.has_anderson(BINARY)  # relax and (anderson) with mid and start positions
-        self.assertEqual(len(rows), 2 + imp_rows * imp_lines)
+        # The adaptive lines (rk4; the new IMP's defaults with both positions) have no cap sweep.
+        adaptive_rows = (2 + 2 * (2 + 1)) * batch.has_anderson(BINARY)
+        self.assertEqual(len(rows), 2 + imp_rows * imp_lines + adaptive_rows)
         for r in rows:
             finite = all(math.isfinite(float(r[k])) for k in ("velocity_l2", "density_l2"))
             self.assertEqual(finite, r["status"] == "ok", r)

@@ -29,11 +29,12 @@ class RelaxationRule(unittest.TestCase):
 
 class Planning(unittest.TestCase):
     def test_stability_plan_covers_every_line_and_cfl(self):
-        lines = batch.study_lines(["rk4", "imp-geometric"], anderson=True, start_positions=True)
+        lines = batch.study_lines(["rk4", "imp-geometric"], anderson=True, start_positions=True, adaptive=True)
         self.assertEqual(lines, [batch.Line("rk4"), batch.Line("imp-geometric", "relax"), batch.ANDERSON,
-                                 batch.START_POSITIONS, batch.ANDERSON_START])
+                                 batch.START_POSITIONS, batch.ANDERSON_START, batch.defaults_line("rk4"),
+                                 batch.DEFAULTS, batch.defaults_line("imp-geometric", "start")])
         specs = stability.plan(lines, [0.5, 5], 1e-8)
-        self.assertEqual(len(specs), 5 * 2)
+        self.assertEqual(len(specs), 8 * 2)
         self.assertEqual(len({s.name for s in specs}), len(specs))
 
     def test_accuracy_plan_has_reference_and_imp_sweeps(self):
@@ -59,6 +60,13 @@ class Planning(unittest.TestCase):
         self.assertEqual(args[args.index("--positions") + 1], "start")
         explicit = [str(a) for a in batch.driver_args(batch.Run("d", batch.Line("rk4"), 1.0), 20, 1.0)]
         self.assertNotIn("--tol", explicit)
+        self.assertEqual(explicit[explicit.index("--dt-control") + 1], "fixed")
+        # The defaults line: adaptive steps and the driver's cap (no --max-iters), the study's tolerance.
+        defaults = [str(a) for a in batch.driver_args(batch.imp_run("e", batch.DEFAULTS, 10.0, 1e-8), 20, 1.0)]
+        self.assertEqual(defaults[defaults.index("--dt-control") + 1], "adaptive")
+        self.assertEqual(defaults[defaults.index("--solver") + 1], "anderson")
+        self.assertNotIn("--max-iters", defaults)
+        self.assertEqual(defaults[defaults.index("--tol") + 1], "1e-08")
 
 
 class AndersonDetection(unittest.TestCase):

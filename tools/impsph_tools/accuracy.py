@@ -25,7 +25,9 @@ CAP_SERIES_TOL = 1e-20  # below rounding: in the cap sweep the cap ends every st
 
 COLOURS = {batch.Line("imp-geometric", "relax"): "tab:blue", batch.Line("imp-arithmetic", "relax"): "tab:red",
            batch.ANDERSON: "tab:cyan", batch.START_POSITIONS: "tab:brown", batch.ANDERSON_START: "tab:olive", batch.Line("symplectic"): "tab:green",
-           batch.Line("heun"): "tab:orange", batch.Line("rk4"): "tab:purple"}
+           batch.Line("heun"): "tab:orange", batch.Line("rk4"): "tab:purple",
+           batch.DEFAULTS: "tab:pink", batch.defaults_line("imp-arithmetic"): "tab:gray",
+           batch.defaults_line("imp-geometric", "start"): "gold", batch.defaults_line("rk4"): "darkgreen"}
 LINESTYLES = {batch.Line("imp-arithmetic", "relax"): "--", batch.Line("heun"): "--"}
 SERIES_MARKERS = {"cfl": ("o", "CFL sweep"), "tol": ("s", "tolerance sweep"), "iters": ("^", "iteration-cap sweep")}
 COST_LABELS = {"sweeps": "cost: rate-operator sweeps", "wall_s": "cost: wall time [s] (one thread per run)"}
@@ -44,11 +46,13 @@ def plan(lines, cfls, tols, tol_cfls, caps, cap_cfl, reference_cfl, cfl_tol=1e-8
             specs += [batch.Run(name=batch.run_name(line, c), line=line, cfl=c) for c in cfls]
             continue
         specs += [batch.imp_run(batch.run_name(line, c, cfl_tol), line, c, cfl_tol) for c in cfls]
+        adaptive = line.dt_control == "adaptive"  # the driver's cap; a cap that ends every step would reject it
         for c in tol_cfls:
-            cap = 10 * batch.relaxation(c)[1]
+            cap = None if adaptive else 10 * batch.relaxation(c)[1]
             specs += [batch.imp_run(batch.run_name(line, c, t, cap), line, c, t, cap, series="tol") for t in tols]
-        specs += [batch.imp_run(batch.run_name(line, cap_cfl, CAP_SERIES_TOL, n), line, cap_cfl, CAP_SERIES_TOL, n,
-                                series="iters") for n in caps]
+        if not adaptive:
+            specs += [batch.imp_run(batch.run_name(line, cap_cfl, CAP_SERIES_TOL, n), line, cap_cfl, CAP_SERIES_TOL,
+                                    n, series="iters") for n in caps]
     return specs
 
 
@@ -209,7 +213,7 @@ def cheapest(rows, line, metric, target):
 def _describe(r):
     text = f"{r['sweeps']} (CFL {r['cfl']:g}"
     if r["solver"]:
-        text += f", tol {r['tol']:g}, cap {r['max_iters']}"
+        text += f", tol {r['tol']:g}, cap {r['max_iters'] or 'default'}"
     return text + ")"
 
 

@@ -19,23 +19,32 @@ BETA_PER_CFL = 1.2
 MACH = 0.1  # --mach of every study run (the normal impact's U / c0)
 
 
-class Line(collections.namedtuple("Line", "scheme solver positions", defaults=("", "mid"))):
-    """A chart line: a scheme, its fixed-point solver ("relax", "anderson"; "" when explicit) and the
-    IMP's mid-point positions ("mid", or "start": held at the step start)."""
+class Line(collections.namedtuple("Line", "scheme solver positions dt_control", defaults=("", "mid", "fixed"))):
+    """A chart line: a scheme, its fixed-point solver ("relax", "anderson"; "" when explicit), the
+    IMP's mid-point positions ("mid", or "start": held at the step start) and the step control
+    ("fixed": every step at the CFL; "adaptive": the driver's rejection and retry)."""
 
     @property
     def label(self):
         text = self.scheme + (" + anderson" if self.solver == "anderson" else "")
-        return text + (" (positions start)" if self.positions == "start" else "")
+        text += " (positions start)" if self.positions == "start" else ""
+        return text + (", adaptive" if self.dt_control == "adaptive" else "")
 
     @property
     def args(self):
-        return ["--scheme", self.scheme] + (["--positions", "start"] if self.positions == "start" else [])
+        return (["--scheme", self.scheme] + (["--positions", "start"] if self.positions == "start" else []) +
+                ["--dt-control", self.dt_control])
 
 
 ANDERSON = Line("imp-geometric", "anderson")  # the Anderson line of the studies: new IMP, Anderson solver
 START_POSITIONS = Line("imp-geometric", "relax", "start")
 ANDERSON_START = Line("imp-geometric", "anderson", "start")
+# The driver's defaults (Anderson, adaptive steps) for a scheme.
+def defaults_line(scheme, positions="mid"):
+    return Line(scheme, "anderson" if scheme in IMPS else "", positions, "adaptive")
+
+
+DEFAULTS = defaults_line("imp-geometric")
 
 
 @dataclasses.dataclass
@@ -76,15 +85,19 @@ def relaxation(cfl):
 
 
 def imp_run(name, line, cfl, tol, max_iters=None, series="cfl"):
-    """An IMP run: fixed relaxation by the rule's alpha (Anderson: none), the rule's cap unless given."""
+    """An IMP run: fixed relaxation by the rule's alpha (Anderson: none), the rule's cap unless given
+    (adaptive lines: the driver's)."""
     alpha, cap = relaxation(cfl)
+    if line.dt_control == "adaptive":
+        cap = None  # the driver's cap: the step control rejects what does not converge within it
     return Run(name=name, line=line, cfl=cfl, tol=tol, max_iters=max_iters or cap,
                alpha=None if line.solver == "anderson" else alpha, series=series)
 
 
-def study_lines(schemes, anderson, start_positions=False):
-    """Every scheme's line; the optional variants of the new IMP (Anderson solver, positions held at
-    the step start) follow its own line."""
+def study_lines(schemes, anderson, start_positions=False, adaptive=False):
+    """Every scheme's line at fixed steps; the optional variants of the new IMP (Anderson solver,
+    positions held at the step start) follow its own line. adaptive: each IMP's and rk4's line
+    with the driver's defaults (Anderson, adaptive steps) too, after the fixed-step lines."""
     lines = []
     for s in schemes:
         lines.append(Line(s, "relax" if s in IMPS else ""))
@@ -94,11 +107,18 @@ def study_lines(schemes, anderson, start_positions=False):
             lines.append(START_POSITIONS)
             if anderson:
                 lines.append(ANDERSON_START)
+    if adaptive:
+        for s in schemes:
+            if s in IMPS or s == "rk4":
+                lines.append(defaults_line(s))
+            if s == "imp-geometric" and start_positions:
+                lines.append(defaults_line(s, "start"))
     return lines
 
 
 def run_name(line, cfl, tol=None, max_iters=None):
-    parts = [line.label.replace(" + ", "-").replace(" (positions start)", "-start"), f"cfl{cfl:g}"]
+    parts = [line.label.replace(" + ", "-").replace(" (positions start)", "-start").replace(", ", "-"),
+             f"cfl{cfl:g}"]
     if tol is not None:
         parts.append(f"tol{tol:g}")
     if max_iters is not None:
@@ -114,7 +134,7 @@ def driver_args(run, nx, t_end, vtk_every=0):
     elif run.line.solver == "anderson":
         args += ["--solver", "anderson"]  # the driver's default depth and damping
     if run.line.solver:
-        args += ["--tol", f"{run.tol:g}", "--max-iters", run.max_iters]
+        args += ["--tol", f"{run.tol:g}"] + (["--max-iters", run.max_iters] if run.max_iters else [])
     if vtk_every:
         args += ["--vtk-every", vtk_every]
     return args

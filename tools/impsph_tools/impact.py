@@ -1,5 +1,8 @@
-"""The paper's figures: old and new IMP at CFL 10, 1600 relaxed iterations (on the normal impact unless
-another scene is given)."""
+"""The paper's figures on the normal impact (or another scene): the old and the new IMP at CFL 10, in two
+panels. "converged": the driver's defaults (adaptive steps, Anderson), mid-point positions, every step
+converged to the tolerance. "paper": the paper's own set-up, as AQUAgpusph runs it: a fixed step,
+1600 relaxed iterations (alpha 0.99) whether they converge or not, positions held at the step start."""
+import math
 import os
 
 from . import runs
@@ -7,65 +10,140 @@ from . import runs
 SCHEMES = [("imp-arithmetic", "old IMP (arithmetic mid-point)", "tab:red"),
            ("imp-geometric", "new IMP (geometric mid-point)", "tab:blue")]
 
+# The claims the converged panel must show (the main job fails loudly when it does not).
+NEW_STATE_BOUND = 1e-5  # max |E - E0| / E0 of the new IMP through the run
+OLD_OVER_NEW = 100.0    # the old rule's final state drift over the new rule's, at least
 
-def run_impact(binary, out, nx, cfl, iters, alpha, mach, hdx, extra=(), scene=runs.SCENE):
+# --preset aquagpusph: the set-up of the paper's own runs (nx 400, h = 4 dx, Ma 0.01), paper panel only.
+PRESETS = {"aquagpusph": dict(nx=400, hdx=4.0, mach=0.01, panels=("paper",))}
+
+
+def panel_settings(panel, cfl, tol, iters, alpha):
+    """(driver arguments, caption) of a panel."""
+    if panel == "converged":
+        return (["--tol", tol],
+                f"requested CFL {cfl:g}, adaptive steps, Anderson, mid-point positions, every step to tol {tol:g}")
+    return (["--dt-control", "fixed", "--solver", "relax", "--relax", "fixed", "--alpha", alpha, "--max-iters", iters,
+             "--positions", "start"],
+            f"paper's set-up: CFL {cfl:g} fixed, {iters} relaxed iterations (alpha {alpha:g}), positions at the step start")
+
+
+def run_impact(binary, out, nx, cfl, iters, alpha, mach, hdx, tol=1e-8, panels=("converged", "paper"), t_end=3.0,
+               threads=0, scene=runs.SCENE):
+    """Runs both rules for every panel into out/PANEL/SCHEME; {panel: (caption, {scheme: (dir, code, summary)})}."""
     results = {}
-    for scheme, _, _ in SCHEMES:
-        d = os.path.join(out, scheme)
-        code, summary = runs.run(binary, d, ["--scheme", scheme, "--nx", nx, "--cfl", cfl, "--mach", mach,
-                                             "--hdx", hdx, "--max-iters", iters, "--solver", "relax", "--relax", "fixed",
-                                             "--alpha", alpha, "--log-residuals", *extra], scene=scene)
-        results[scheme] = (d, code, summary)
+    for panel in panels:
+        args, caption = panel_settings(panel, cfl, tol, iters, alpha)
+        per_scheme = {}
+        for scheme, _, _ in SCHEMES:
+            d = os.path.join(out, panel, scheme)
+            common = ["--scheme", scheme, "--nx", nx, "--cfl", cfl, "--mach", mach, "--hdx", hdx, "--t-end", t_end,
+                      "--log-residuals"] + (["--threads", threads] if threads else [])
+            code, summary = runs.run(binary, d, common + args, scene=scene)
+            per_scheme[scheme] = (d, code, summary)
+        results[panel] = (caption, per_scheme)
     return results
 
 
-def _finish(fig, ax, path, xlabel, ylabel, title, **legend):
-    ax.set_xlabel(xlabel)
-    ax.set_ylabel(ylabel)
-    ax.set_title(title)
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=7, **legend)
+def energy_table(d):
+    return runs.read_csv(os.path.join(d, "energy.csv"))
+
+
+def max_state_drift(d):
+    """max over the accepted steps of |E - E0| / E0."""
+    e = energy_table(d)
+    e0 = e["E"][0]
+    return max(abs(v - e0) for v in e["E"]) / abs(e0)
+
+
+def checks(results):
+    """The converged panel's claims: [(text, holds)]."""
+    if "converged" not in results:
+        return []
+    runs_ = results["converged"][1]
+    new_d, old_d = runs_["imp-geometric"][0], runs_["imp-arithmetic"][0]
+    new_max = max_state_drift(new_d)
+    new_end = abs(runs_["imp-geometric"][2]["drift_state"])
+    old_end = abs(runs_["imp-arithmetic"][2]["drift_state"])
+    unconverged = sum(s["unconverged_steps"] for _, _, s in runs_.values())
+    ratio = old_end / new_end if new_end > 0 else math.inf
+    return [(f"new IMP: max |E - E0| / E0 = {new_max:.2e} <= {NEW_STATE_BOUND:g}", new_max <= NEW_STATE_BOUND),
+            (f"old / new final state drift = {ratio:.3g} >= {OLD_OVER_NEW:g}", ratio >= OLD_OVER_NEW),
+            (f"unconverged steps: {unconverged}", unconverged == 0)]
+
+
+def _finish(fig, path):
     fig.tight_layout()
     fig.savefig(path, dpi=130)
     return path
 
 
+def _axes(plt, results):
+    panels = list(results)
+    fig, axes = plt.subplots(1, len(panels), figsize=(6.4 * len(panels), 4.6), squeeze=False)
+    return fig, zip(panels, axes[0])
+
+
+def _caption(ax, text, xlabel, ylabel):
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title("\n".join(_wrap(text, 70)), fontsize=8.5)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7)
+
+
+def _wrap(text, width):
+    lines, line = [], ""
+    for word in text.split():
+        if line and len(line) + 1 + len(word) > width:
+            lines.append(line)
+            line = word
+        else:
+            line = f"{line} {word}".strip()
+    return lines + [line]
+
+
 def plot_impact(results, out, plt):
-    """Fig. 1 (residual against iteration), Fig. 2 (integrated and state energy) and Ek, Ec, E."""
+    """Fig. 1 (residual against iteration), Fig. 2 (integrated and state energy), one panel per set-up;
+    and Ek, Ec, E of the first panel."""
     files = []
-    data = {s: (runs.read_csv(os.path.join(d, "energy.csv")), runs.read_csv(os.path.join(d, "residuals.csv")))
-            for s, (d, _, _) in results.items()}
-
-    fig, ax = plt.subplots(figsize=(6.4, 4.4))
-    for scheme, label, colour in SCHEMES:
-        _, res = data[scheme]
-        steps = sorted(set(int(s) for s in res["step"]))
-        shown = [steps[0], steps[len(steps) // 2], steps[-1]] if len(steps) > 2 else steps
-        for k, step in enumerate(shown):
-            it = [i for i, s in zip(res["iter"], res["step"]) if int(s) == step]
-            r = [v for v, s in zip(res["residual"], res["step"]) if int(s) == step]
-            ax.semilogy(it, r, color=colour, alpha=1.0 - 0.3 * k, lw=1.2, label=f"{label}, step {step}")
-    files.append(_finish(fig, ax, os.path.join(out, "fig1_residual.png"), "inner iteration m",
-                         "95th percentile of the residual", "Fig. 1: fixed-point convergence"))
+    fig, pairs = _axes(plt, results)
+    for panel, ax in pairs:
+        caption, per_scheme = results[panel]
+        for scheme, label, colour in SCHEMES:
+            res = runs.read_csv(os.path.join(per_scheme[scheme][0], "residuals.csv"))
+            steps = sorted(set(int(s) for s in res["step"]))
+            shown = [steps[0], steps[len(steps) // 2], steps[-1]] if len(steps) > 2 else steps
+            for k, step in enumerate(shown):
+                it = [i for i, s in zip(res["iter"], res["step"]) if int(s) == step]
+                r = [v for v, s in zip(res["residual"], res["step"]) if int(s) == step]
+                ax.semilogy(it, r, color=colour, alpha=1.0 - 0.3 * k, lw=1.2, label=f"{label}, step {step}")
+        _caption(ax, f"Fig. 1 ({panel}): {caption}", "inner iteration m", "95th percentile of the residual")
+    files.append(_finish(fig, os.path.join(out, "fig1_residual.png")))
     plt.close(fig)
 
-    fig, ax = plt.subplots(figsize=(6.4, 4.4))
-    for scheme, label, colour in SCHEMES:
-        e, _ = data[scheme]
-        e0 = e["E"][0]
-        ax.plot(e["t_c0"], [v / e0 for v in e["E_int"]], color=colour, lw=1.6, label=f"{label}: integrated")
-        ax.plot(e["t_c0"], [v / e0 for v in e["E"]], color=colour, lw=1.6, ls="--", label=f"{label}: state")
-    files.append(_finish(fig, ax, os.path.join(out, "fig2_energy.png"), "t c0", "E / E0",
-                         "Fig. 2: total energy, integrated (solid) and state (dashed)"))
+    fig, pairs = _axes(plt, results)
+    for panel, ax in pairs:
+        caption, per_scheme = results[panel]
+        for scheme, label, colour in SCHEMES:
+            e = energy_table(per_scheme[scheme][0])
+            e0 = e["E"][0]
+            ax.plot(e["t_c0"], [v / e0 - 1 for v in e["E_int"]], color=colour, lw=1.6, label=f"{label}: integrated")
+            ax.plot(e["t_c0"], [v / e0 - 1 for v in e["E"]], color=colour, lw=1.6, ls="--", label=f"{label}: state")
+        ax.set_yscale("symlog", linthresh=1e-9)
+        _caption(ax, f"Fig. 2 ({panel}): {caption}", "t c0", "E / E0 - 1")
+    files.append(_finish(fig, os.path.join(out, "fig2_energy.png")))
     plt.close(fig)
 
-    fig, ax = plt.subplots(figsize=(6.4, 4.4))
+    first = next(iter(results))
+    caption, per_scheme = results[first]
+    fig, ax = plt.subplots(figsize=(6.4, 4.6))
     for scheme, label, colour in SCHEMES:
-        e, _ = data[scheme]
+        e = energy_table(per_scheme[scheme][0])
         e0 = e["E"][0]
         for key, ls in (("Ek", "-"), ("Ec", ":"), ("E", "--")):
             ax.plot(e["t_c0"], [v / e0 for v in e[key]], color=colour, ls=ls, lw=1.3, label=f"{label}: {key}")
-    files.append(_finish(fig, ax, os.path.join(out, "energies.png"), "t c0", "energy / E0",
-                         "Kinetic, compression and total state energy", ncol=2))
+    _caption(ax, f"Kinetic, compression and total state energy ({first}): {caption}", "t c0", "energy / E0")
+    files.append(_finish(fig, os.path.join(out, "energies.png")))
     plt.close(fig)
     return files

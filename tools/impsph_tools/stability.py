@@ -1,9 +1,13 @@
 """Stability map on a scene (the 2D normal impact by default): every scheme at every CFL through t c0 = t_end.
 
-A cell is stable when the run reaches t_end, diverged when the driver stops it (exit code 3: a
-non-finite value or a density the scheme cannot use) at t c0 = t_c0_end. Its colour is the
-relative state-energy drift |E(t_end) - E0| / E0 (drift_state of summary.json). The IMPs run with
-the relaxation rule below (alpha and iteration cap per CFL) and the tolerance --tol (default 1e-8).
+A cell holds when the run exits 0 with no unconverged step and a state energy within
+HOLD_DRIFT of E0 at the end: |E(t_end) - E0| / E0 <= 1e-6. Otherwise it says why: diverged (exit
+code 3: a non-finite value or a density the scheme cannot use, at t c0 = t_c0_end), unconverged
+steps, or the drift. Its colour is the drift |E(t_end) - E0| / E0 (drift_state of summary.json).
+Lines marked "adaptive" run with the driver's step control: where it cut steps, the cell shows the
+mean CFL the run reached. The fixed-step IMPs run with the relaxation rule below (alpha and
+iteration cap per CFL), the adaptive ones with the driver's defaults (Anderson, 50 iterations),
+all to the tolerance --tol (default 1e-8).
 """
 import os
 
@@ -12,7 +16,9 @@ import numpy as np
 from . import batch
 
 CSV_HEADER = ["scheme", "cfl", "status", "t_c0_end", "drift_state", "max_state_vs_int", "steps", "sweeps", "wall_s",
-              "solver", "positions", "alpha", "max_iters", "unconverged_steps", "residual_worst", "dt_c0"]
+              "solver", "positions", "alpha", "max_iters", "unconverged_steps", "residual_worst", "dt_c0",
+              "dt_control", "cfl_mean", "rejected_steps", "holds"]
+HOLD_DRIFT = 1e-6  # |E(t_end) - E0| / E0 of a cell that holds
 DRIFT_FLOOR = 1e-12  # colour-scale floor: drifts below it show as it
 
 
@@ -34,17 +40,31 @@ def measure(results):
                      "sweeps": s["sweeps"], "wall_s": s["wall_s"], "solver": r.run.line.solver,
                      "positions": r.run.line.positions if r.run.line.solver else "", "alpha": r.run.alpha,
                      "max_iters": r.run.max_iters, "unconverged_steps": s["unconverged_steps"],
-                     "residual_worst": s["residual_worst"], "dt_c0": s["dt"] * s["c0"]})
+                     "residual_worst": s["residual_worst"], "dt_c0": s["dt"] * s["c0"],
+                     "dt_control": r.run.line.dt_control, "cfl_mean": s.get("cfl_mean", r.run.cfl),
+                     "rejected_steps": s.get("rejected_steps", 0)})
+        rows[-1]["holds"] = holds(rows[-1])
     return rows
+
+
+def holds(row):
+    return row["status"] == "ok" and row["unconverged_steps"] == 0 and abs(row["drift_state"]) <= HOLD_DRIFT
+
+
+def _cut(row):
+    """Whether adaptive stepping ran below the requested CFL."""
+    return row["dt_control"] == "adaptive" and row["cfl_mean"] < row["cfl"] * (1 - 1e-9)
 
 
 def _cell_text(row):
     if row["status"] != "ok":
         start = row["t_c0_end"]
         return f"diverged\nin step {row['steps'] + 1}\nt c0 {start:.3g} \u2192 {start + row['dt_c0']:.3g}"
-    text = f"{row['drift_state']:+.1e}"
+    text = ("holds\n" if row["holds"] else "") + f"{row['drift_state']:+.1e}"
     if row["unconverged_steps"]:
         text += f"\nres {row['residual_worst']:.0e}"
+    if _cut(row):
+        text += f"\nCFL mean {row['cfl_mean']:.2g}"
     return text
 
 
@@ -64,7 +84,7 @@ def plot(rows, out, plt, nx, t_end, scene="normal-impact"):
     norm = LogNorm(vmin=max(DRIFT_FLOOR, finite.min() if finite.size else DRIFT_FLOOR),
                    vmax=max(1.0, finite.max() if finite.size else 1.0))
 
-    fig, ax = plt.subplots(figsize=(1.3 * len(cfls) + 4.2, 0.8 * len(schemes) + 2.0))
+    fig, ax = plt.subplots(figsize=(1.3 * len(cfls) + 4.6, 1.0 * len(schemes) + 2.2))
     image = ax.imshow(np.ma.masked_invalid(drift), cmap="viridis", norm=norm, aspect="auto")
     for (scheme, cfl), r in cell.items():
         i, j = schemes.index(scheme), cfls.index(cfl)
@@ -73,6 +93,8 @@ def plot(rows, out, plt, nx, t_end, scene="normal-impact"):
             colour = "black"
         else:
             colour = "white" if norm(drift[i, j]) < 0.6 else "black"
+        if r["holds"]:
+            ax.add_patch(Rectangle((j - 0.47, i - 0.47), 0.94, 0.94, fill=False, edgecolor="white", lw=1.6))
         ax.text(j, i, _cell_text(r), ha="center", va="center", fontsize=7.5, color=colour)
     ax.set_xticks(range(len(cfls)), [f"{c:g}" for c in cfls])
     ax.set_yticks(range(len(schemes)), schemes)
@@ -80,7 +102,9 @@ def plot(rows, out, plt, nx, t_end, scene="normal-impact"):
     ax.set_title(f"Stability of the 2D {scene} (nx = {nx}, Ma {batch.MACH:g}) through t c0 = {t_end:g}\n"
                  "colour and number: state-energy drift (E(t_end) - E0) / E0; "
                  "hatched: diverged (the step that failed);\n"
-                 "res: worst IMP residual when steps ended unconverged at the iteration cap", fontsize=9)
+                 f"framed 'holds': exit 0, every step converged, |drift| <= {HOLD_DRIFT:g}; "
+                 "res: worst IMP residual of unconverged steps;\nCFL mean: where adaptive steps cut the "
+                 "requested CFL", fontsize=9)
     fig.colorbar(image, ax=ax, label="|E(t_end) - E0| / E0")
     fig.tight_layout()
     path = os.path.join(out, "stability.png")
@@ -92,10 +116,14 @@ def plot(rows, out, plt, nx, t_end, scene="normal-impact"):
 
 def _line_summary(label, rows):
     mine = sorted((r for r in rows if r["scheme"] == label), key=lambda r: r["cfl"])
-    ok = [f"{r['cfl']:g} ({r['drift_state']:+.1e})" for r in mine if r["status"] == "ok"]
+    ok = [f"{r['cfl']:g} ({r['drift_state']:+.1e}" + (f", CFL mean {r['cfl_mean']:.2g}" if _cut(r) else "") +
+          (f", {r['unconverged_steps']} unconverged" if r["unconverged_steps"] else "") + ")"
+          for r in mine if r["status"] == "ok"]
+    held = [f"{r['cfl']:g}" for r in mine if r["holds"]]
     failed = [f"{r['cfl']:g} (step {r['steps'] + 1}, from t c0 {r['t_c0_end']:.3g})" for r in mine
               if r["status"] != "ok"]
-    parts = (["reaches the end at CFL " + ", ".join(ok)] if ok else []) + \
+    parts = (["holds at CFL " + ", ".join(held)] if held else ["holds nowhere"]) + \
+            (["reaches the end at CFL " + ", ".join(ok)] if ok else []) + \
             (["diverges at CFL " + ", ".join(failed)] if failed else [])
     return f"- {label}: " + "; ".join(parts) + "."
 
