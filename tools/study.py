@@ -3,6 +3,7 @@
 
   study.py impact    [SCENE] --out DIR [--full] [--preset aquagpusph]   Fig. 1 and Fig. 2 (old vs new IMP, CFL 10)
   study.py accuracy  [SCENE] --out DIR [--full] [--jobs N]   accuracy against cost of every scheme (CFL, tol, caps)
+                     [--scenes A,B --machs 0.1,0.01 --t-flow T]  one study per scene and Mach, and which_scheme.md
   study.py stability [SCENE] --out DIR [--full] [--jobs N]   scheme x CFL stability map through t c0 = 3
   study.py cost      --out DIR [--sizes 100:3,316:1]         sweeps and wall per t c0, defaults against relaxation
 
@@ -65,25 +66,51 @@ def study_lines(a, start_positions=False):
                              adaptive=a.adaptive and anderson)
 
 
-def cmd_accuracy(a):
-    os.makedirs(a.out, exist_ok=True)
+def accuracy_one(a, scene, mach, out):
+    """One scene at one Mach: runs, accuracy.csv, the charts and accuracy.md under out; the rows."""
+    os.makedirs(out, exist_ok=True)
     nx = a.nx or (120 if a.full else 60)
+    t_end = a.t_flow / mach if a.t_flow else a.t_end
+    exact = scene != runs.SCENE  # the periodic scenes write error.csv against their exact solution
     lines = study_lines(a, a.start_positions)
     t0 = time.monotonic()
-    specs = accuracy.plan(lines, a.cfls, a.tols, a.tol_cfls, a.iter_caps, a.cap_cfl, a.reference_cfl)
-    results = batch.run_all(a.impsph, os.path.join(a.out, "runs"), specs, a.jobs, nx, a.t_end,
-                            vtk_every=accuracy.ONLY_LAST_SNAPSHOT, scene=a.scene)
-    rows = accuracy.measure(results, a.t_end)
-    csv_path = os.path.join(a.out, "accuracy.csv")
+    specs = accuracy.plan(lines, a.cfls, a.tols, a.tol_cfls, a.iter_caps, a.cap_cfl, a.reference_cfl, exact=exact)
+    results = batch.run_all(a.impsph, os.path.join(out, "runs"), specs, a.jobs, nx, t_end,
+                            vtk_every=0 if exact else accuracy.ONLY_LAST_SNAPSHOT, scene=scene, mach=mach)
+    rows = accuracy.measure(results, t_end, exact=exact)
+    csv_path = os.path.join(out, "accuracy.csv")
     batch.write_rows(csv_path, accuracy.CSV_HEADER, rows)
-    files = [csv_path, *accuracy.plot(rows, lines, a.out, matplotlib_pyplot(), nx, a.t_end, a.scene)]
-    header = (f"# Accuracy against cost: 2D {a.scene}, nx = {nx}, to t c0 = {a.t_end:g}\n\n"
-              f"{len(specs)} runs in {time.monotonic() - t0:.0f} s with {a.jobs} job(s). "
-              f"Reference: rk4 at CFL {a.reference_cfl:g}.")
-    files.append(write_report(os.path.join(a.out, "accuracy.md"), accuracy.report(rows, lines, header)))
+    files = [csv_path, *accuracy.plot(rows, lines, out, matplotlib_pyplot(), nx, t_end, scene, mach, exact)]
+    reference = "the exact solution" if exact else f"rk4 at CFL {a.reference_cfl:g}"
+    header = (f"# Accuracy against cost: 2D {scene}, nx = {nx}, Ma {mach:g}, to t c0 = {t_end:g}\n\n"
+              f"{len(specs)} runs in {time.monotonic() - t0:.0f} s with {a.jobs} job(s). Reference: {reference}.")
+    files.append(write_report(os.path.join(out, "accuracy.md"), accuracy.report(rows, lines, header)))
     for f in files:
         print("wrote", f)
+    return rows
+
+
+def cmd_accuracy(a):
+    os.makedirs(a.out, exist_ok=True)
+    scenes = a.scenes or [a.scene]
+    machs = a.machs or [batch.MACH]
+    if len(scenes) == 1 and len(machs) == 1:
+        accuracy_one(a, scenes[0], machs[0], a.out)
+        return 0
+    studies = [(scene, mach, accuracy_one(a, scene, mach, os.path.join(a.out, f"{scene}_ma{mach:g}")))
+               for scene in scenes for mach in machs]
+    t_text = f"t U / L = {a.t_flow:g} (t c0 = {a.t_flow:g} / Ma)" if a.t_flow else f"t c0 = {a.t_end:g}"
+    text = (f"# Which scheme when\n\nFor each scene and Mach number (2D, to {t_text}), the cheapest run "
+            "(fewest sweeps per unit t c0) that reaches each target, and the cheapest run of the next best scheme "
+            "with the ratio of their costs. Velocity errors against the exact solution (acoustic-wave, "
+            "taylor-green) or an rk4 reference at a small step (normal-impact). Per study: "
+            "SCENE_maMACH/accuracy.md.\n\n" + accuracy.which_scheme_when(studies))
+    write_report(os.path.join(a.out, "which_scheme.md"), text)
     return 0
+
+
+def scene_list(text):
+    return [v for v in text.split(",") if v]
 
 
 def cmd_stability(a):
@@ -208,6 +235,10 @@ def main(argv=None):
                    help="IMP iteration-cap sweep")
     s.add_argument("--cap-cfl", type=float, default=5.0, help="CFL of the iteration-cap sweep")
     s.add_argument("--reference-cfl", type=float, default=0.05, help="CFL of the rk4 reference run")
+    s.add_argument("--scenes", type=scene_list, default=[], help="comma-separated scenes (each its own study)")
+    s.add_argument("--machs", type=float_list, default=[], help="comma-separated Mach numbers (default 0.1)")
+    s.add_argument("--t-flow", type=float, default=0,
+                   help="end time in t U / L instead of t c0 (t c0 = t-flow / Ma: the same flow at every Mach)")
     s.set_defaults(func=cmd_accuracy)
 
     s = sub.add_parser("stability", help="scheme x CFL stability map")
@@ -218,8 +249,9 @@ def main(argv=None):
     if not os.path.exists(a.impsph):
         p.error(f"impsph binary not found at {a.impsph} (build first, or pass --impsph)")
     known = runs.scene_names(a.impsph)
-    if a.scene not in known:
-        p.error(f"unknown scene {a.scene!r} (this impsph has: {', '.join(known) or 'none'})")
+    for scene in [a.scene] + list(getattr(a, "scenes", [])):
+        if scene not in known:
+            p.error(f"unknown scene {scene!r} (this impsph has: {', '.join(known) or 'none'})")
     return a.func(a)
 
 

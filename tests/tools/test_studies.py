@@ -106,6 +106,23 @@ class Studies(unittest.TestCase):
         for name in ("accuracy_energy.png", "accuracy_fields.png"):
             self.assert_png(name)
 
+    def test_accuracy_over_scenes_and_machs(self):
+        study("accuracy", "--out", self.out, "--nx", "10", "--scenes", "acoustic-wave,taylor-green",
+              "--machs", "0.1,0.05", "--t-flow", "0.02", "--schemes", "rk4,imp-geometric", "--cfls", "0.5",
+              "--tols", "1e-6", "--tol-cfls", "1", "--iter-caps", "10", "--no-start-positions", "--jobs", "2")
+        for scene in ("acoustic-wave", "taylor-green"):
+            for mach, t_c0 in (("0.1", 0.2), ("0.05", 0.4)):  # t c0 = t-flow / Ma
+                _, rows = read_rows(os.path.join(self.out, f"{scene}_ma{mach}", "accuracy.csv"))
+                ok = [r for r in rows if r["status"] == "ok"]
+                self.assertTrue(ok)
+                for r in ok:  # errors from the exact solution, cost per t c0
+                    self.assertTrue(math.isfinite(float(r["velocity_l2"])), r)
+                    self.assertAlmostEqual(float(r["sweeps_per_t_c0"]) * t_c0, float(r["sweeps"]), places=6)
+        with open(os.path.join(self.out, "which_scheme.md")) as f:
+            table = f.read()
+        self.assertEqual(table.count("| acoustic-wave | 0.05 |"), 2)  # both targets
+        self.assertEqual(table.count("| taylor-green | 0.1 |"), 2)
+
     def test_vtp_reader_matches_the_run(self):
         for precision, dtype in (("double", "float64"), ("float", "float32")):
             d = os.path.join(self.out, precision)

@@ -69,6 +69,29 @@ class Planning(unittest.TestCase):
         self.assertEqual(defaults[defaults.index("--tol") + 1], "1e-08")
 
 
+class WhichSchemeWhen(unittest.TestCase):
+    @staticmethod
+    def row(line, cfl, sweeps, vel, energy):
+        return {"line": line, "scheme": line.scheme, "solver": line.solver, "cfl": cfl, "tol": 1e-8,
+                "status": "ok", "sweeps": sweeps, "sweeps_per_t_c0": sweeps / 2.0, "wall_per_t_c0": sweeps / 1e3,
+                "velocity_l2": vel, "energy_error": energy, "cfl_mean": cfl, "dt_control": line.dt_control}
+
+    def test_cheapest_per_target_and_ratio_to_the_next_scheme(self):
+        rk4, imp, imp_adaptive = batch.Line("rk4"), batch.ANDERSON, batch.DEFAULTS
+        rows = [self.row(rk4, 0.5, 100, 5e-3, 1e-4), self.row(rk4, 1.0, 50, 2e-2, 1e-3),
+                self.row(imp, 5.0, 40, 3e-2, 1e-9), self.row(imp_adaptive, 10.0, 30, 8e-3, 1e-9)]
+        table = accuracy.which_scheme_when([("taylor-green", 0.01, rows)]).splitlines()
+        velocity = next(t for t in table if "velocity" in t)
+        energy = next(t for t in table if "state-energy" in t)
+        # 1 % velocity: the adaptive IMP (30 sweeps) beats rk4 at CFL 0.5 (100): 3.3x.
+        self.assertIn("imp-geometric + anderson, adaptive at CFL 10", velocity)
+        self.assertIn("rk4 at CFL 0.5", velocity)
+        self.assertIn("3.3x", velocity)
+        # 1e-6 energy: only the IMP reaches it; its two lines are one scheme, so no other scheme.
+        self.assertIn("no other scheme", energy)
+        self.assertIn("| 15 |", energy)  # 30 sweeps over t c0 = 2
+
+
 class AndersonDetection(unittest.TestCase):
     def fake_binary(self, directory, help_text):
         path = os.path.join(directory, "impsph")

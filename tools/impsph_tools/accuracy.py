@@ -4,9 +4,11 @@ Accuracy of a run:
   energy_error  max over the run of |E - E0| / E0, E the state energy (energy.csv),
   velocity_l2   ||u - u_ref|| / ||u_ref||,
   density_l2    ||rho - rho_ref|| / ||rho_ref - rho0||,
-both at t c0 = t_end, particle by particle (Lagrangian: particle id against particle id; the
-positions differ between runs) against a reference run at a much smaller time step (rk4).
-Cost: rate-operator sweeps and wall time (summary.json).
+both at t c0 = t_end. A scene with an exact solution (it writes error.csv: acoustic-wave,
+taylor-green) is measured against it (the last row of error.csv). Otherwise (the normal impact)
+against a reference run at a much smaller time step (rk4), particle by particle (Lagrangian:
+particle id against particle id; the positions differ between runs).
+Cost: rate-operator sweeps and wall time (summary.json), also per unit t c0.
 """
 import math
 import os
@@ -17,7 +19,8 @@ import numpy as np
 from . import batch, runs
 
 CSV_HEADER = ["scheme", "solver", "cfl", "tol", "max_iters", "status", "steps", "sweeps", "wall_s", "energy_error",
-              "velocity_l2", "density_l2", "series", "alpha", "unconverged_steps"]
+              "velocity_l2", "density_l2", "series", "alpha", "unconverged_steps", "sweeps_per_t_c0", "wall_per_t_c0",
+              "cfl_mean", "dt_control", "positions"]
 REFERENCE = "reference"
 ONLY_LAST_SNAPSHOT = 1 << 30  # --vtk-every: snapshots at step 0 and at the last step only
 RHO0 = 1.0
@@ -33,14 +36,14 @@ SERIES_MARKERS = {"cfl": ("o", "CFL sweep"), "tol": ("s", "tolerance sweep"), "i
 COST_LABELS = {"sweeps": "cost: rate-operator sweeps", "wall_s": "cost: wall time [s] (one thread per run)"}
 
 
-def plan(lines, cfls, tols, tol_cfls, caps, cap_cfl, reference_cfl, cfl_tol=1e-8):
+def plan(lines, cfls, tols, tol_cfls, caps, cap_cfl, reference_cfl, cfl_tol=1e-8, exact=False):
     """The runs: the rk4 reference, every line at every CFL, and for the IMP lines the tolerance and cap sweeps.
 
     CFL sweep: tolerance cfl_tol, the relaxation rule's alpha and cap (batch.relaxation).
     Tolerance sweep at each of tol_cfls: ten times the rule's cap, so the tolerance ends the steps.
     Cap sweep at cap_cfl: a tolerance no cap reaches, so the cap ends the steps.
     """
-    specs = [batch.Run(name=REFERENCE, line=batch.Line("rk4"), cfl=reference_cfl, series=REFERENCE)]
+    specs = [] if exact else [batch.Run(name=REFERENCE, line=batch.Line("rk4"), cfl=reference_cfl, series=REFERENCE)]
     for line in lines:
         if not line.solver:
             specs += [batch.Run(name=batch.run_name(line, c), line=line, cfl=c) for c in cfls]
@@ -107,23 +110,36 @@ def field_errors(fields, ref):
     return float(du), float(drho)
 
 
-def measure(results, t_end):
+def exact_errors(result, t_end):
+    """(velocity, density) relative L2 errors against the scene's exact solution at t c0 = t_end (error.csv)."""
+    s = result.summary
+    if s["status"] != "ok" or not math.isclose(s["t_c0"], t_end, rel_tol=1e-9):
+        return math.nan, math.nan
+    e = runs.read_csv(os.path.join(result.directory, "error.csv"))
+    return e["u_l2"][-1], e["rho_l2"][-1]
+
+
+def measure(results, t_end, exact=False):
     """One row (dict with CSV_HEADER keys) per non-reference run."""
-    ref_result = next(r for r in results if r.run.name == REFERENCE)
-    ref = final_fields(ref_result, t_end)
-    if ref is None:
-        raise RuntimeError(f"the reference run did not reach t c0 = {t_end}: {ref_result.summary['message']}")
+    ref = None
+    if not exact:
+        ref_result = next(r for r in results if r.run.name == REFERENCE)
+        ref = final_fields(ref_result, t_end)
+        if ref is None:
+            raise RuntimeError(f"the reference run did not reach t c0 = {t_end}: {ref_result.summary['message']}")
     rows = []
     for r in results:
         if r.run.name == REFERENCE:
             continue
         s = r.summary
-        vel, rho = field_errors(final_fields(r, t_end), ref)
-        rows.append({"line": r.run.line, "scheme": r.run.line.scheme, "solver": r.run.line.solver, "cfl": r.run.cfl,
+        vel, rho = exact_errors(r, t_end) if exact else field_errors(final_fields(r, t_end), ref)
+        rows.append({"line": r.run.line, "positions": r.run.line.positions, "scheme": r.run.line.scheme, "solver": r.run.line.solver, "cfl": r.run.cfl,
                      "tol": r.run.tol, "max_iters": r.run.max_iters, "status": s["status"], "steps": s["steps"],
                      "sweeps": s["sweeps"], "wall_s": s["wall_s"], "energy_error": energy_error(r),
                      "velocity_l2": vel, "density_l2": rho, "series": r.run.series, "alpha": r.run.alpha,
-                     "unconverged_steps": s["unconverged_steps"]})
+                     "unconverged_steps": s["unconverged_steps"], "sweeps_per_t_c0": s["sweeps"] / t_end,
+                     "wall_per_t_c0": s["wall_s"] / t_end, "cfl_mean": s.get("cfl_mean", r.run.cfl),
+                     "dt_control": r.run.line.dt_control})
     return rows
 
 
@@ -169,14 +185,15 @@ def _series_legend(ax):
             for m, text in SERIES_MARKERS.values()]
 
 
-def plot(rows, lines, out, plt, nx, t_end, scene="normal-impact"):
+def plot(rows, lines, out, plt, nx, t_end, scene="normal-impact", mach=batch.MACH, exact=False):
     """accuracy_energy.png (energy error) and accuracy_fields.png (velocity, density L2) against cost."""
     charts = [("accuracy_energy.png", [("energy_error", "max |E - E0| / E0 (state energy)")],
-               f"Energy error against cost, 2D {scene}, nx = {nx}, Ma {batch.MACH:g}, to t c0 = {t_end:g}"),
+               f"Energy error against cost, 2D {scene}, nx = {nx}, Ma {mach:g}, to t c0 = {t_end:g}"),
               ("accuracy_fields.png", [("velocity_l2", "velocity: relative L2 error"),
                                        ("density_l2", "density: relative L2 error")],
-               f"Field errors at t c0 = {t_end:g} against cost, particle by particle against the rk4 reference, "
-               f"nx = {nx}, Ma {batch.MACH:g}")]
+               f"Field errors at t c0 = {t_end:g} against cost, " +
+               ("against the exact solution" if exact else "particle by particle against the rk4 reference") +
+               f", 2D {scene}, nx = {nx}, Ma {mach:g}")]
     files = []
     for name, metrics, title in charts:
         fig, axes = plt.subplots(len(metrics), 2, figsize=(11, 4.3 * len(metrics) + 0.6), squeeze=False)
@@ -231,4 +248,41 @@ def report(rows, lines, header):
     diverged = [f"{r['line'].label} CFL {r['cfl']:g}" for r in rows if r["status"] != "ok"]
     if diverged:
         out += ["", "Diverged (listed in accuracy.csv, left out of the charts): " + ", ".join(diverged) + "."]
+    return "\n".join(out) + "\n"
+
+
+WHEN_TARGETS = [("velocity_l2", 1e-2, "velocity error <= 1 %"), ("energy_error", 1e-6, "state-energy error <= 1e-6")]
+
+
+def _run_text(r):
+    text = f"{r['line'].label} at CFL {r['cfl']:g}"
+    if r["dt_control"] == "adaptive" and r["cfl_mean"] < r["cfl"] * (1 - 1e-9):
+        text += f" (mean {r['cfl_mean']:.2g})"
+    if r["solver"]:
+        text += f", tol {r['tol']:g}"
+    return text
+
+
+def which_scheme_when(studies):
+    """Markdown: for each (scene, Mach, rows) and target, the cheapest run (sweeps per t c0) that reaches
+    it and its cost ratio to the cheapest run of the next best scheme."""
+    out = ["| scene | Ma | target | cheapest run | sweeps / t c0 | wall s / t c0 | next best scheme | cost ratio |",
+           "|---|---|---|---|---|---|---|---|"]
+    for scene, mach, rows in studies:
+        lines = list(dict.fromkeys(r["line"] for r in rows))
+        for metric, target, text in WHEN_TARGETS:
+            # The cheapest run of each scheme (over its solvers, positions and step controls).
+            per_scheme = {}
+            for c in (cheapest(rows, line, metric, target) for line in lines):
+                if c and (c["scheme"] not in per_scheme or c["sweeps"] < per_scheme[c["scheme"]]["sweeps"]):
+                    per_scheme[c["scheme"]] = c
+            best = sorted(per_scheme.values(), key=lambda r: r["sweeps"])
+            if not best:
+                out.append(f"| {scene} | {mach:g} | {text} | none of the runs | | | | |")
+                continue
+            b = best[0]
+            nxt = f"{_run_text(best[1])}: {best[1]['sweeps_per_t_c0']:.0f}" if len(best) > 1 else "no other scheme"
+            ratio = f"{best[1]['sweeps'] / b['sweeps']:.1f}x" if len(best) > 1 else "-"
+            out.append(f"| {scene} | {mach:g} | {text} | {_run_text(b)} | {b['sweeps_per_t_c0']:.0f} | "
+                       f"{b['wall_per_t_c0']:.3g} | {nxt} | {ratio} |")
     return "\n".join(out) + "\n"

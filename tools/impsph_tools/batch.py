@@ -126,8 +126,8 @@ def run_name(line, cfl, tol=None, max_iters=None):
     return "_".join(parts)
 
 
-def driver_args(run, nx, t_end, vtk_every=0):
-    args = [*run.line.args, "--nx", nx, "--mach", MACH, "--cfl", f"{run.cfl:g}", "--t-end", f"{t_end:g}",
+def driver_args(run, nx, t_end, vtk_every=0, mach=MACH):
+    args = [*run.line.args, "--nx", nx, "--mach", f"{mach:g}", "--cfl", f"{run.cfl:g}", "--t-end", f"{t_end:g}",
             "--threads", 1]
     if run.line.solver == "relax":
         args += ["--solver", "relax", "--relax", "fixed", "--alpha", f"{run.alpha:.6g}"]
@@ -146,13 +146,13 @@ def has_anderson(binary):
     return "anderson" in proc.stdout.lower() and "--anderson-depth" in proc.stdout
 
 
-def run_all(binary, root, specs, jobs, nx, t_end, vtk_every=0, log=print, scene=runs.SCENE):
+def run_all(binary, root, specs, jobs, nx, t_end, vtk_every=0, log=print, scene=runs.SCENE, mach=MACH):
     """Runs every spec on the scene into root/NAME, `jobs` at a time (each with one thread); results in
     spec order."""
     def one(run):
         d = os.path.join(root, run.name)
         t0 = time.monotonic()
-        _, summary = runs.run(binary, d, driver_args(run, nx, t_end, vtk_every), scene=scene)
+        _, summary = runs.run(binary, d, driver_args(run, nx, t_end, vtk_every, mach), scene=scene)
         return Result(run, d, summary), time.monotonic() - t0
 
     results = {}
