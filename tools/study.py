@@ -6,6 +6,7 @@
                      [--scenes A,B --machs 0.1,0.01 --t-flow T]  one study per scene and Mach, and which_scheme.md
   study.py stability [SCENE] --out DIR [--full] [--jobs N]   scheme x CFL stability map through t c0 = 3
   study.py cost      --out DIR [--sizes 100:3,316:1]         sweeps and wall per t c0, defaults against relaxation
+  study.py dispersion --out DIR [--nx 32]                    acoustic wave: phase speed and amplitude against CFL
 
 SCENE is any scene of `impsph run --help` (normal-impact unless given, acoustic-wave, taylor-green, ...).
 
@@ -19,7 +20,7 @@ import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-from impsph_tools import accuracy, batch, cost, impact, runs, stability  # noqa: E402
+from impsph_tools import accuracy, batch, cost, dispersion, impact, runs, stability  # noqa: E402
 
 
 def matplotlib_pyplot():
@@ -155,6 +156,21 @@ def size_list(text):
     return out
 
 
+def cmd_dispersion(a):
+    os.makedirs(a.out, exist_ok=True)
+    t0 = time.monotonic()
+    w_h, rows = dispersion.run_all(a.impsph, a.out, a.nx, a.cfls, a.amplitude, a.jobs)
+    csv_path = os.path.join(a.out, "dispersion.csv")
+    batch.write_rows(csv_path, dispersion.CSV_HEADER, rows)
+    header = (f"# Dispersion: acoustic wave, 2D, nx = {a.nx}, amplitude {a.amplitude:g}\n\n"
+              f"{len(rows) + 1} runs in {time.monotonic() - t0:.0f} s with {a.jobs} job(s).")
+    files = [csv_path, dispersion.plot(rows, a.out, matplotlib_pyplot(), a.nx, w_h),
+             write_report(os.path.join(a.out, "dispersion.md"), dispersion.report(rows, header, w_h))]
+    for f in files:
+        print("wrote", f)
+    return 0
+
+
 def write_report(path, text):
     with open(path, "w") as f:
         f.write(text)
@@ -240,6 +256,14 @@ def main(argv=None):
     s.add_argument("--t-flow", type=float, default=0,
                    help="end time in t U / L instead of t c0 (t c0 = t-flow / Ma: the same flow at every Mach)")
     s.set_defaults(func=cmd_accuracy)
+
+    s = sub.add_parser("dispersion", help="phase speed and amplitude of the acoustic wave against CFL")
+    s.add_argument("--out", required=True)
+    s.add_argument("--nx", type=int, default=32)
+    s.add_argument("--cfls", type=float_list, default=[0.25, 0.5, 1, 2, 5, 10, 20])
+    s.add_argument("--amplitude", type=float, default=1e-3)
+    s.add_argument("--jobs", type=int, default=1)
+    s.set_defaults(func=cmd_dispersion, scene="acoustic-wave")
 
     s = sub.add_parser("stability", help="scheme x CFL stability map")
     add_batch_options(s, [0.25, 0.5, 1, 2, 5, 10, 20], t_end=3.0)

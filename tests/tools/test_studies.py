@@ -15,7 +15,7 @@ import unittest
 TOOLS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "tools")
 sys.path.insert(0, TOOLS)
 
-from impsph_tools import accuracy, batch, stability  # noqa: E402
+from impsph_tools import accuracy, batch, dispersion, stability  # noqa: E402
 
 BINARY = os.environ.get("IMPSPH", "")
 TINY = ["--nx", "8", "--t-end", "0.5", "--schemes", "rk4,imp-geometric", "--cfls", "0.5,8"]
@@ -122,6 +122,21 @@ class Studies(unittest.TestCase):
             table = f.read()
         self.assertEqual(table.count("| acoustic-wave | 0.05 |"), 2)  # both targets
         self.assertEqual(table.count("| taylor-green | 0.1 |"), 2)
+
+    def test_dispersion_of_the_imp_follows_its_theory(self):
+        study("dispersion", "--out", self.out, "--nx", "12", "--cfls", "1,10", "--jobs", "2")
+        header, rows = read_rows(os.path.join(self.out, "dispersion.csv"))
+        self.assertEqual(header, dispersion.CSV_HEADER)
+        imp = [r for r in rows if r["scheme"] == "imp-geometric"]
+        self.assertEqual(len(imp), 2)
+        for r in imp:
+            # The rule's factor is exact for the linear wave: what is left is the wave's nonlinearity,
+            # O(A^2) = 1e-6 at amplitude 1e-3, and the 1e-11 tolerance.
+            self.assertAlmostEqual(float(r["phase_speed"]), float(r["theory_phase_speed_imp"]), delta=1e-4)
+            self.assertAlmostEqual(float(r["amplitude_per_period"]), 1.0, delta=1e-4)
+        rk4 = next(r for r in rows if r["scheme"] == "rk4" and float(r["cfl"]) == 1)
+        self.assertLess(float(rk4["amplitude_per_period"]), 1 - 1e-4)  # rk4 damps the wave
+        self.assert_png("dispersion.png")
 
     def test_vtp_reader_matches_the_run(self):
         for precision, dtype in (("double", "float64"), ("float", "float32")):
