@@ -7,6 +7,7 @@
   study.py stability [SCENE] --out DIR [--full] [--jobs N]   scheme x CFL stability map through t c0 = 3
   study.py cost      --out DIR [--sizes 100:3,316:1]         sweeps and wall per t c0, defaults against relaxation
   study.py dispersion --out DIR [--nx 32]                    acoustic wave: phase speed and amplitude against CFL
+  study.py scaling   --out DIR [--sizes 2:100:3,...]         time to solution against particle count
 
 SCENE is any scene of `impsph run --help` (normal-impact unless given, acoustic-wave, taylor-green, ...).
 
@@ -20,7 +21,7 @@ import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-from impsph_tools import accuracy, batch, cost, dispersion, impact, runs, stability  # noqa: E402
+from impsph_tools import accuracy, batch, cost, dispersion, impact, runs, scaling, stability  # noqa: E402
 
 
 def matplotlib_pyplot():
@@ -171,6 +172,30 @@ def cmd_dispersion(a):
     return 0
 
 
+def cmd_scaling(a):
+    os.makedirs(a.out, exist_ok=True)
+    t0 = time.monotonic()
+    rows = scaling.run_all(a.impsph, a.out, a.sizes, a.cfl, a.threads)
+    csv_path = os.path.join(a.out, "time_to_solution.csv")
+    batch.write_rows(csv_path, scaling.CSV_HEADER, rows)
+    header = (f"# Time to solution: normal impact, requested CFL {a.cfl:g}, Ma {batch.MACH:g}\n\n"
+              f"{len(rows)} runs in {time.monotonic() - t0:.0f} s, {a.threads} thread(s) each.")
+    files = [csv_path, scaling.plot(rows, a.out, matplotlib_pyplot()),
+             write_report(os.path.join(a.out, "time_to_solution.md"), scaling.report(rows, header))]
+    for f in files:
+        print("wrote", f)
+    return 0
+
+
+def scaling_sizes(text):
+    """dim:nx:t_end triples, e.g. 2:100:3,3:46:1."""
+    out = []
+    for item in (v for v in text.split(",") if v):
+        dim, nx, t_end = (item.split(":") + ["3"])[:3]
+        out.append((int(dim), int(nx), float(t_end)))
+    return out
+
+
 def write_report(path, text):
     with open(path, "w") as f:
         f.write(text)
@@ -264,6 +289,15 @@ def main(argv=None):
     s.add_argument("--amplitude", type=float, default=1e-3)
     s.add_argument("--jobs", type=int, default=1)
     s.set_defaults(func=cmd_dispersion, scene="acoustic-wave")
+
+    s = sub.add_parser("scaling", help="time to solution against particle count (the defaults, CFL 10)")
+    s.add_argument("--out", required=True)
+    s.add_argument("--sizes", type=scaling_sizes,
+                   default=scaling_sizes("2:100:3,2:178:3,2:316:3,2:562:1,2:1000:0.3,3:22:3,3:32:3,3:46:1,3:64:0.5"),
+                   help="dim:nx:t_end triples (a shorter t_end is scaled to t c0 = 3)")
+    s.add_argument("--cfl", type=float, default=10.0)
+    s.add_argument("--threads", type=int, default=2)
+    s.set_defaults(func=cmd_scaling, scene=runs.SCENE)
 
     s = sub.add_parser("stability", help="scheme x CFL stability map")
     add_batch_options(s, [0.25, 0.5, 1, 2, 5, 10, 20], t_end=3.0)

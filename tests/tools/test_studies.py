@@ -15,7 +15,7 @@ import unittest
 TOOLS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "tools")
 sys.path.insert(0, TOOLS)
 
-from impsph_tools import accuracy, batch, dispersion, stability  # noqa: E402
+from impsph_tools import accuracy, batch, dispersion, scaling, stability  # noqa: E402
 
 BINARY = os.environ.get("IMPSPH", "")
 TINY = ["--nx", "8", "--t-end", "0.5", "--schemes", "rk4,imp-geometric", "--cfls", "0.5,8"]
@@ -137,6 +137,17 @@ class Studies(unittest.TestCase):
         rk4 = next(r for r in rows if r["scheme"] == "rk4" and float(r["cfl"]) == 1)
         self.assertLess(float(rk4["amplitude_per_period"]), 1 - 1e-4)  # rk4 damps the wave
         self.assert_png("dispersion.png")
+
+    def test_scaling_scales_short_runs_to_the_end(self):
+        study("scaling", "--out", self.out, "--sizes", "2:12:0.5,2:16:1.5", "--threads", "1")
+        header, rows = read_rows(os.path.join(self.out, "time_to_solution.csv"))
+        self.assertEqual(header, scaling.CSV_HEADER)
+        self.assertEqual([int(r["particles"]) for r in rows], [144, 256])
+        for r in rows:  # wall and sweeps to t c0 = 3 from what ran
+            factor = 3.0 / float(r["t_c0"])
+            self.assertAlmostEqual(float(r["wall_to_end_s"]), float(r["wall_s"]) * factor, delta=1e-3)
+            self.assertAlmostEqual(float(r["sweeps_to_end"]), float(r["sweeps"]) * factor, places=3)
+        self.assert_png("time_to_solution.png")
 
     def test_vtp_reader_matches_the_run(self):
         for precision, dtype in (("double", "float64"), ("float", "float32")):
