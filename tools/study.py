@@ -80,15 +80,11 @@ def accuracy_one(a, scene, mach, out):
     results = batch.run_all(a.impsph, os.path.join(out, "runs"), specs, a.jobs, nx, t_end,
                             vtk_every=0 if exact else accuracy.ONLY_LAST_SNAPSHOT, scene=scene, mach=mach)
     rows = accuracy.measure(results, t_end, exact=exact)
-    csv_path = os.path.join(out, "accuracy.csv")
-    batch.write_rows(csv_path, accuracy.CSV_HEADER, rows)
-    files = [csv_path, *accuracy.plot(rows, lines, out, matplotlib_pyplot(), nx, t_end, scene, mach, exact)]
     reference = "the exact solution" if exact else f"rk4 at CFL {a.reference_cfl:g}"
     header = (f"# Accuracy against cost: 2D {scene}, nx = {nx}, Ma {mach:g}, to t c0 = {t_end:g}\n\n"
               f"{len(specs)} runs in {time.monotonic() - t0:.0f} s with {a.jobs} job(s). Reference: {reference}.")
-    files.append(write_report(os.path.join(out, "accuracy.md"), accuracy.report(rows, lines, header)))
-    for f in files:
-        print("wrote", f)
+    publish(out, "accuracy", accuracy.CSV_HEADER, rows, accuracy.report(rows, lines, header),
+            accuracy.plot(rows, lines, out, matplotlib_pyplot(), nx, t_end, scene, mach, exact))
     return rows
 
 
@@ -123,29 +119,19 @@ def cmd_stability(a):
     specs = stability.plan(lines, a.cfls, a.tol)
     results = batch.run_all(a.impsph, os.path.join(a.out, "runs"), specs, a.jobs, nx, a.t_end, scene=a.scene)
     rows = stability.measure(results)
-    csv_path = os.path.join(a.out, "stability.csv")
-    batch.write_rows(csv_path, stability.CSV_HEADER, rows)
-    files = [csv_path, stability.plot(rows, a.out, matplotlib_pyplot(), nx, a.t_end, a.scene)]
     header = (f"# Stability map: 2D {a.scene}, nx = {nx}, through t c0 = {a.t_end:g}\n\n"
               f"{len(specs)} runs in {time.monotonic() - t0:.0f} s with {a.jobs} job(s).")
-    files.append(write_report(os.path.join(a.out, "stability.md"), stability.report(rows, header)))
-    for f in files:
-        print("wrote", f)
-    return 0
+    return publish(a.out, "stability", stability.CSV_HEADER, rows, stability.report(rows, header),
+                   [stability.plot(rows, a.out, matplotlib_pyplot(), nx, a.t_end, a.scene)])
 
 
 def cmd_cost(a):
     os.makedirs(a.out, exist_ok=True)
     t0 = time.monotonic()
     rows = cost.run_all(a.impsph, a.out, a.sizes, a.cfl, a.threads)
-    csv_path = os.path.join(a.out, "cost.csv")
-    batch.write_rows(csv_path, cost.CSV_HEADER, rows)
     header = (f"# Cost per simulated time: 2D normal impact, requested CFL {a.cfl:g}, Ma {batch.MACH:g}, "
               f"mid-point positions\n\n{len(rows)} runs in {time.monotonic() - t0:.0f} s, {a.threads} thread(s) each.")
-    files = [csv_path, write_report(os.path.join(a.out, "cost.md"), cost.report(rows, "impsph", a.cfl, header))]
-    for f in files:
-        print("wrote", f)
-    return 0
+    return publish(a.out, "cost", cost.CSV_HEADER, rows, cost.report(rows, "impsph", a.cfl, header))
 
 
 def size_list(text):
@@ -161,30 +147,20 @@ def cmd_dispersion(a):
     os.makedirs(a.out, exist_ok=True)
     t0 = time.monotonic()
     w_h, rows = dispersion.run_all(a.impsph, a.out, a.nx, a.cfls, a.amplitude, a.jobs)
-    csv_path = os.path.join(a.out, "dispersion.csv")
-    batch.write_rows(csv_path, dispersion.CSV_HEADER, rows)
     header = (f"# Dispersion: acoustic wave, 2D, nx = {a.nx}, amplitude {a.amplitude:g}\n\n"
               f"{len(rows) + 1} runs in {time.monotonic() - t0:.0f} s with {a.jobs} job(s).")
-    files = [csv_path, dispersion.plot(rows, a.out, matplotlib_pyplot(), a.nx, w_h),
-             write_report(os.path.join(a.out, "dispersion.md"), dispersion.report(rows, header, w_h))]
-    for f in files:
-        print("wrote", f)
-    return 0
+    return publish(a.out, "dispersion", dispersion.CSV_HEADER, rows, dispersion.report(rows, header, w_h),
+                   [dispersion.plot(rows, a.out, matplotlib_pyplot(), a.nx, w_h)])
 
 
 def cmd_scaling(a):
     os.makedirs(a.out, exist_ok=True)
     t0 = time.monotonic()
     rows = scaling.run_all(a.impsph, a.out, a.sizes, a.cfl, a.threads)
-    csv_path = os.path.join(a.out, "time_to_solution.csv")
-    batch.write_rows(csv_path, scaling.CSV_HEADER, rows)
     header = (f"# Time to solution: normal impact, requested CFL {a.cfl:g}, Ma {batch.MACH:g}\n\n"
               f"{len(rows)} runs in {time.monotonic() - t0:.0f} s, {a.threads} thread(s) each.")
-    files = [csv_path, scaling.plot(rows, a.out, matplotlib_pyplot()),
-             write_report(os.path.join(a.out, "time_to_solution.md"), scaling.report(rows, header))]
-    for f in files:
-        print("wrote", f)
-    return 0
+    return publish(a.out, "time_to_solution", scaling.CSV_HEADER, rows, scaling.report(rows, header),
+                   [scaling.plot(rows, a.out, matplotlib_pyplot())])
 
 
 def scaling_sizes(text):
@@ -194,6 +170,16 @@ def scaling_sizes(text):
         dim, nx, t_end = (item.split(":") + ["3"])[:3]
         out.append((int(dim), int(nx), float(t_end)))
     return out
+
+
+def publish(out, name, header, rows, report, figures=()):
+    """Writes NAME.csv (the rows, with the study's header) and NAME.md (the report) under out; prints every file."""
+    csv_path = os.path.join(out, name + ".csv")
+    batch.write_rows(csv_path, header, rows)
+    files = [csv_path, *figures, write_report(os.path.join(out, name + ".md"), report)]
+    for f in files:
+        print("wrote", f)
+    return 0
 
 
 def write_report(path, text):
