@@ -5,6 +5,7 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -107,6 +108,32 @@ TEST(StepControl, BelowTheSmallestStepTheRunStops) {
   EXPECT_EQ(j["status"], "diverged");
   fs::remove_all(d);
 }
+
+// The defaults never fail: with nothing but the scene, the CFL and the rule, every run of the
+// normal impact (2D nx 20, through t c0 = 3) exits 0 with every step converged, from CFL 0.25 to
+// 20, both rules, both --positions. (The full grid, nx 20 and 100 and 3D nx 16, is
+// `tools/study.py defaults`; it is too slow for the suite.)
+class DefaultsHold : public ::testing::TestWithParam<std::tuple<double, const char*, const char*>> {};
+
+TEST_P(DefaultsHold, ExitZeroAndEveryStepConverged) {
+  const auto [cfl, scheme, positions] = GetParam();
+  const fs::path d = scratch("defaults");
+  std::ostringstream args;
+  args << "run normal-impact --nx 20 --cfl " << cfl << " --scheme " << scheme << " --positions " << positions
+       << " --threads 1 --quiet --out " << d.string();
+  const Result r = impsph::test::run_impsph(args.str());
+  ASSERT_EQ(r.code, 0) << args.str() << "\n" << r.output;
+  const auto j = nlohmann::json::parse(slurp(d / "summary.json"));
+  EXPECT_EQ(j["unconverged_steps"], 0) << args.str();
+  EXPECT_EQ(j["status"], "ok");
+  EXPECT_DOUBLE_EQ(j["t_c0"].get<double>(), 3.0);
+  fs::remove_all(d);
+}
+
+INSTANTIATE_TEST_SUITE_P(Grid, DefaultsHold,
+                         ::testing::Combine(::testing::Values(0.25, 0.5, 1.0, 2.0, 5.0, 10.0, 20.0),
+                                            ::testing::Values("imp-geometric", "imp-arithmetic"),
+                                            ::testing::Values("mid", "start")));
 
 // Explicit schemes reject a step that ends in a state that is not physical (a density that is
 // not positive): RK4 at CFL 5, far beyond its limit, is cut until its steps stay physical. (It

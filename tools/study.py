@@ -8,6 +8,7 @@
   study.py cost      --out DIR [--sizes 100:3,316:1]         sweeps and wall per t c0, defaults against relaxation
   study.py dispersion --out DIR [--nx 32]                    acoustic wave: phase speed and amplitude against CFL
   study.py scaling   --out DIR [--sizes 2:100:3,...]         time to solution against particle count
+  study.py defaults  --out DIR [--candidate NAME=OPTIONS]    the defaults grid (CFL 0.25-20, rules, positions, sizes)
 
 SCENE is any scene of `impsph run --help` (normal-impact unless given, acoustic-wave, taylor-green, ...).
 
@@ -21,7 +22,7 @@ import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-from impsph_tools import accuracy, batch, cost, dispersion, impact, runs, scaling, stability  # noqa: E402
+from impsph_tools import accuracy, batch, cost, defaults, dispersion, impact, runs, scaling, stability  # noqa: E402,E501
 
 
 def matplotlib_pyplot():
@@ -172,6 +173,31 @@ def scaling_sizes(text):
     return out
 
 
+def cmd_defaults(a):
+    import concurrent.futures
+    os.makedirs(a.out, exist_ok=True)
+    t0 = time.monotonic()
+    specs = [spec for name, options in a.candidate
+             for spec in defaults.plan(name, options.split(), a.cfls, a.grid_sizes)]
+
+    def one(spec):
+        name, cell, args = spec
+        code, summary = runs.run(a.impsph, os.path.join(a.out, "runs", name), args, check=False)
+        return defaults.row(cell, code, summary)
+
+    with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, a.jobs)) as pool:
+        rows = list(pool.map(one, specs))
+    header = (f"# Defaults grid\n\n{len(rows)} runs in {time.monotonic() - t0:.0f} s with {a.jobs} job(s); "
+              "candidates: " + "; ".join(f"{n} = `{o or '(no options)'}`" for n, o in a.candidate) + ".")
+    publish(a.out, "defaults", defaults.CSV_HEADER, rows, defaults.report(rows, header))
+    return 0 if all(r["passes"] for r in rows if r["candidate"] == a.candidate[0][0]) else 1
+
+
+def candidate(text):
+    name, _, options = text.partition("=")
+    return name, options
+
+
 def publish(out, name, header, rows, report, figures=()):
     """Writes NAME.csv (the rows, with the study's header) and NAME.md (the report) under out; prints every file."""
     csv_path = os.path.join(out, name + ".csv")
@@ -285,11 +311,23 @@ def main(argv=None):
     s.add_argument("--threads", type=int, default=2)
     s.set_defaults(func=cmd_scaling, scene=runs.SCENE)
 
+    s = sub.add_parser("defaults", help="the defaults grid: every CFL, rule, positions and size must pass")
+    s.add_argument("--out", required=True)
+    s.add_argument("--candidate", type=candidate, action="append",
+                   help="NAME=OPTIONS, repeatable (default: defaults= , no options); exit 1 if the first fails a cell")
+    s.add_argument("--jobs", type=int, default=1)
+    s.add_argument("--cfls", type=float_list, default=list(defaults.CFLS))
+    s.add_argument("--grid-sizes", type=lambda t: [tuple(int(v) for v in x.split(":")) for x in t.split(",") if x],
+                   default=list(defaults.SIZES), help="dim:nx pairs (default 2:20,2:100,3:16)")
+    s.set_defaults(func=cmd_defaults, scene=runs.SCENE)
+
     s = sub.add_parser("stability", help="scheme x CFL stability map")
     add_batch_options(s, [0.25, 0.5, 1, 2, 5, 10, 20], t_end=3.0)
     s.add_argument("--tol", type=float, default=1e-8, help="IMP tolerance")
     s.set_defaults(func=cmd_stability)
     a = p.parse_args(argv)
+    if getattr(a, "func", None) is cmd_defaults and not a.candidate:
+        a.candidate = [("defaults", "")]
     if not os.path.exists(a.impsph):
         p.error(f"impsph binary not found at {a.impsph} (build first, or pass --impsph)")
     known = runs.scene_names(a.impsph)

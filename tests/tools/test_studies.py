@@ -15,7 +15,7 @@ import unittest
 TOOLS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "tools")
 sys.path.insert(0, TOOLS)
 
-from impsph_tools import accuracy, batch, dispersion, scaling, stability  # noqa: E402
+from impsph_tools import accuracy, batch, defaults, dispersion, scaling, stability  # noqa: E402
 
 BINARY = os.environ.get("IMPSPH", "")
 TINY = ["--nx", "8", "--t-end", "0.5", "--schemes", "rk4,imp-geometric", "--cfls", "0.5,8"]
@@ -148,6 +148,17 @@ class Studies(unittest.TestCase):
             self.assertAlmostEqual(float(r["wall_to_end_s"]), float(r["wall_s"]) * factor, delta=1e-3)
             self.assertAlmostEqual(float(r["sweeps_to_end"]), float(r["sweeps"]) * factor, places=3)
         self.assert_png("time_to_solution.png")
+
+    def test_defaults_grid_reports_every_cell(self):
+        study("defaults", "--out", self.out, "--cfls", "1,20", "--grid-sizes", "2:12", "--jobs", "2",
+              "--candidate", "defaults=", "--candidate", "relax-alpha0=--solver relax --max-iters 5")
+        header, rows = read_rows(os.path.join(self.out, "defaults.csv"))
+        self.assertEqual(header, defaults.CSV_HEADER)
+        self.assertEqual(len(rows), 2 * 2 * 2 * 2)  # candidates x CFLs x rules x positions
+        mine = [r for r in rows if r["candidate"] == "defaults"]
+        self.assertTrue(all(r["passes"] == "True" for r in mine), mine)
+        # Plain relaxation with 5 iterations cannot converge at CFL 20: it fails somewhere.
+        self.assertIn("False", [r["passes"] for r in rows if r["candidate"] == "relax-alpha0"])
 
     def test_vtp_reader_matches_the_run(self):
         for precision, dtype in (("double", "float64"), ("float", "float32")):
