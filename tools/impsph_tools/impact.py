@@ -72,6 +72,16 @@ def checks(results):
             (f"unconverged steps: {unconverged}", unconverged == 0)]
 
 
+def _attempts(points):
+    """A step's (iteration, residual) rows split into its attempts (the iteration count restarts at 0)."""
+    out = []
+    for i, v in points:
+        if i == 0 or not out:
+            out.append([])
+        out[-1].append((i, v))
+    return out
+
+
 def _finish(fig, path):
     fig.tight_layout()
     fig.savefig(path, dpi=130)
@@ -115,9 +125,13 @@ def plot_impact(results, out, plt):
             steps = sorted(set(int(s) for s in res["step"]))
             shown = [steps[0], steps[len(steps) // 2], steps[-1]] if len(steps) > 2 else steps
             for k, step in enumerate(shown):
-                it = [i for i, s in zip(res["iter"], res["step"]) if int(s) == step]
-                r = [v for v, s in zip(res["residual"], res["step"]) if int(s) == step]
-                ax.semilogy(it, r, color=colour, alpha=1.0 - 0.3 * k, lw=1.2, label=f"{label}, step {step}")
+                attempts = _attempts([(i, v) for i, v, s in zip(res["iter"], res["residual"], res["step"])
+                                      if int(s) == step])
+                for a, points in enumerate(attempts):
+                    accepted = a == len(attempts) - 1
+                    extra = f" ({len(attempts) - 1} rejected, dotted)" if accepted and len(attempts) > 1 else ""
+                    ax.semilogy(*zip(*points), color=colour, alpha=1.0 - 0.3 * k, lw=1.2 if accepted else 0.8,
+                                ls="-" if accepted else ":", label=f"{label}, step {step}{extra}" if accepted else None)
         _caption(ax, f"Fig. 1 ({panel}): {caption}", "inner iteration m", "95th percentile of the residual")
     files.append(_finish(fig, os.path.join(out, "fig1_residual.png")))
     plt.close(fig)
