@@ -160,6 +160,23 @@ class Studies(unittest.TestCase):
         # Plain relaxation with 5 iterations cannot converge at CFL 20: it fails somewhere.
         self.assertIn("False", [r["passes"] for r in rows if r["candidate"] == "relax-alpha0"])
 
+    def test_impact_draws_both_panels_and_checks_its_claims(self):
+        text = study("impact", "--out", self.out, "--nx", "12", "--iters", "30", "--t-end", "0.5", "--threads", "1")
+        for panel in ("converged", "paper"):
+            for scheme in ("imp-geometric", "imp-arithmetic"):
+                self.assertTrue(os.path.exists(os.path.join(self.out, panel, scheme, "residuals.csv")))
+        self.assertEqual(text.count("holds: "), 3, text)  # exit 0: every claim held
+        for name in ("fig1_residual.png", "fig2_energy.png", "energies.png"):
+            self.assert_png(name)
+
+    def test_aquagpusph_preset_runs_the_paper_panel_at_its_settings(self):
+        study("impact", "--preset", "aquagpusph", "--out", self.out, "--nx", "12", "--iters", "5", "--t-end", "0.5")
+        self.assertFalse(os.path.exists(os.path.join(self.out, "converged")))
+        with open(os.path.join(self.out, "paper", "imp-geometric", "summary.json")) as f:
+            params = json.load(f)["params"]
+        self.assertEqual((params["hdx"], params["mach"], params["positions"]), (4.0, 0.01, "start"))
+        self.assertEqual((params["solver"], params["alpha"], params["max_iters"]), ("relax", 0.99, 5))
+
     def test_vtp_reader_matches_the_run(self):
         for precision, dtype in (("double", "float64"), ("float", "float32")):
             d = os.path.join(self.out, precision)
