@@ -22,6 +22,7 @@ CSV_HEADER = ["scheme", "cfl", "status", "steps", "x", "rotation", "amplificatio
               "amplitude_per_period", "theory_phase_speed_imp"]
 MIN_STEPS = 12  # steps every run takes at least (its t_end grows with dt)
 REFERENCE_CFL = 0.1
+RK4_LIMIT = 2 * math.sqrt(2)
 
 
 def driver_args(scheme, nx, cfl, t_end, amplitude):
@@ -125,10 +126,13 @@ def plot(rows, out, plt, nx, w_h):
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(12, 4.6))
     xs = np.geomspace(min(r["x"] for r in rows) * 0.8, max(r["x"] for r in rows) * 1.2, 200)
     ax1.semilogx(xs, imp_phase_speed(xs), color="black", lw=1.2, label="implicit mid-point: 2 atan(x/2) / x")
-    ax1.semilogx(xs, np.angle(rk4_factor(xs)) / xs, color="0.6", ls=":", lw=1.2, label="rk4 theory")
+    stable = xs[xs < RK4_LIMIT]  # rk4's factor leaves the unit disc at x = 2 sqrt(2)
+    rk4_rotation = np.unwrap(np.angle(rk4_factor(stable)))
+    ax1.semilogx(stable, rk4_rotation / stable, color="0.6", ls=":", lw=1.2,
+                 label="rk4 theory (to its limit x = 2.83)")
     ax2.semilogx(xs, np.ones_like(xs), color="black", lw=1.2, label="implicit mid-point: 1")
-    ax2.semilogx(xs, np.abs(rk4_factor(xs)) ** (2 * math.pi / np.abs(np.angle(rk4_factor(xs)))), color="0.6",
-                 ls=":", lw=1.2, label="rk4 theory")
+    ax2.semilogx(stable, np.abs(rk4_factor(stable)) ** (2 * math.pi / rk4_rotation),
+                 color="0.6", ls=":", lw=1.2, label="rk4 theory")
     for scheme in SCHEMES:
         mine = [r for r in rows if r["scheme"] == scheme and math.isfinite(r["phase_speed"])]
         if not mine:
@@ -143,7 +147,8 @@ def plot(rows, out, plt, nx, w_h):
     ax1.set_ylabel("phase speed / SPH sound speed")
     ax2.set_xlabel("x = w_h dt")
     ax2.set_ylabel("amplitude kept per wave period")
-    ax2.set_yscale("log")
+    finite = [r["amplitude_per_period"] for r in rows if math.isfinite(r["amplitude_per_period"])]
+    ax2.set_ylim(min([0.95] + finite) - 0.02, max([1.05] + finite) + 0.05)
     for ax in (ax1, ax2):
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=7)
