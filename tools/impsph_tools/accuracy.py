@@ -33,6 +33,7 @@ COLOURS = {batch.Line("imp-geometric", "relax"): "tab:blue", batch.Line("imp-ari
            batch.defaults_line("imp-geometric", "start"): "gold", batch.defaults_line("rk4"): "darkgreen"}
 LINESTYLES = {batch.Line("imp-arithmetic", "relax"): "--", batch.Line("heun"): "--"}
 SERIES_MARKERS = {"cfl": ("o", "CFL sweep"), "tol": ("s", "tolerance sweep"), "iters": ("^", "iteration-cap sweep")}
+LEGEND_COLUMNS = 3
 COST_LABELS = {"sweeps": "cost: rate-operator sweeps", "wall_s": "cost: wall time [s] (one thread per run)"}
 
 
@@ -206,10 +207,11 @@ def plot(rows, lines, out, plt, nx, t_end, scene="normal-impact", mach=batch.MAC
         handles, labels = axes[0][0].get_legend_handles_labels()
         series = _series_legend(axes[0][0])
         fig.legend(handles + series, labels + [h.get_label() for h in series], loc="lower center",
-                   ncol=min(5, len(handles) + len(series)), fontsize=8, frameon=False)
+                   ncol=LEGEND_COLUMNS, fontsize=8, frameon=False)
         fig.suptitle(title + "\nlines: Pareto front of each scheme; markers: every run that reached the end; "
                      "numbers: CFL of the front's CFL-sweep runs", fontsize=10)
-        fig.tight_layout(rect=(0, 0.07 if len(metrics) == 1 else 0.04, 1, 1))
+        rows_of_legend = math.ceil((len(handles) + len(series)) / LEGEND_COLUMNS)
+        fig.tight_layout(rect=(0, 0.035 * rows_of_legend / len(metrics) + 0.01, 1, 1))
         path = os.path.join(out, name)
         fig.savefig(path, dpi=130)
         plt.close(fig)
