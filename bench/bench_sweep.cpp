@@ -15,6 +15,7 @@
 #include "common.hpp"
 #include "impsph/cell_list.hpp"
 #include "impsph/operators.hpp"
+#include "impsph/pair_loop.hpp"
 #include "impsph/simd_math.hpp"
 #include "impsph/wendland.hpp"
 
@@ -73,7 +74,12 @@ struct SweepCase {
     }
     useful = u;
     candidates = c;
-    simd_lanes = double(cells.n_total() >= W ? cells.pair_list(W).items.size() * W : std::size_t(c));
+    if (cells.n_total() < W)
+      simd_lanes = c;
+    else if constexpr (simd_traverses_clusters<Dim>)
+      simd_lanes = double(cells.cluster_list(W).j.size() * W);
+    else
+      simd_lanes = double(cells.pair_list(W).items.size() * W);
   }
 
   ParticleArrays<Real, Dim> P;

@@ -332,7 +332,7 @@ TYPED_TEST(CellListTest, BuildReturnsThePermutationSortApplies) {
   EXPECT_NO_THROW(cl.build(xr, R.n_owned(), R.n_total()));
 }
 
-// The pair list holds every pair within radius for positions that moved up to skin/2 since the
+// The pair list (and the cluster list) holds every pair within radius for positions that moved up to skin/2 since the
 // sort (the validity contract), for every SIMD width, and is rebuilt by the next sort.
 TYPED_TEST(CellListTest, PairListHoldsEveryPairWithinTheSkin) {
   using Real = typename TypeParam::Real;
@@ -363,6 +363,25 @@ TYPED_TEST(CellListTest, PairListHoldsEveryPairWithinTheSkin) {
   ASSERT_TRUE(cl.still_valid(x));
   EXPECT_EQ(cl.first_displaced(x, Real(0.5) * o.skin), P.n_total());
   const auto brute = neighbours_brute(v, (long double)o.radius, o);
+  // Candidate j of particle i with periodic shift s: counted in seen[j] if within radius.
+  const auto count_pair = [&](std::size_t i, std::size_t j, const std::array<Real, Dim>& s,
+                              std::map<std::size_t, int>& seen) {
+    long double r2 = 0;
+    for (int d = 0; d < Dim; ++d) {
+      const long double dx = (long double)P.x[d][i] - s[d] - P.x[d][j];
+      r2 += dx * dx;
+    }
+    if (r2 < (long double)o.radius * o.radius) ++seen[j];
+  };
+  const auto expect_each_pair_once = [&](std::size_t i, const std::map<std::size_t, int>& seen, const char* what,
+                                         std::size_t W) {
+    std::set<std::size_t> got;
+    for (const auto& [j, count] : seen) {
+      EXPECT_EQ(count, 1) << "pair (" << i << ", " << j << ") listed " << count << " times";
+      got.insert(j);
+    }
+    EXPECT_EQ(got, brute[i]) << "particle " << i << ", " << what << " " << W;
+  };
   for (std::size_t W : {std::size_t(1), std::size_t(4), std::size_t(16)}) {
     const auto& list = cl.pair_list(W);
     EXPECT_EQ(&list, &cl.pair_list(W));  // cached
@@ -372,21 +391,33 @@ TYPED_TEST(CellListTest, PairListHoldsEveryPairWithinTheSkin) {
         const PairItem& it = list.items[k];
         ASSERT_LE(std::size_t(it.j0) + (W == 1 ? it.hi : W), P.n_total());  // reads stay inside
         ASSERT_LE(it.lo, it.hi);
-        for (std::size_t j = std::size_t(it.j0) + it.lo; j < std::size_t(it.j0) + it.hi; ++j) {
-          long double r2 = 0;
-          for (int d = 0; d < Dim; ++d) {
-            const long double dx = (long double)P.x[d][i] - list.shifts[it.shift][d] - P.x[d][j];
-            r2 += dx * dx;
+        for (std::size_t j = std::size_t(it.j0) + it.lo; j < std::size_t(it.j0) + it.hi; ++j)
+          count_pair(i, j, list.shifts[it.shift], seen);
+      }
+      expect_each_pair_once(i, seen, "width", W);
+    }
+  }
+  // The cluster list: clusters cut the owned range into consecutive pieces of at most W, and
+  // every particle of a cluster finds each of its pairs exactly once among the candidates.
+  for (std::size_t W : {std::size_t(1), std::size_t(4), std::size_t(16)}) {
+    const auto& list = cl.cluster_list(W);
+    EXPECT_EQ(&list, &cl.cluster_list(W));  // cached
+    ASSERT_EQ(list.first.front(), 0u);
+    ASSERT_EQ(list.first.back(), P.n_owned());
+    for (std::size_t c = 0; c < list.num_clusters(); ++c) {
+      ASSERT_LT(list.first[c], list.first[c + 1]);
+      ASSERT_LE(list.first[c + 1] - list.first[c], W);
+      for (std::size_t i = list.first[c]; i < list.first[c + 1]; ++i) {
+        std::map<std::size_t, int> seen;
+        for (std::size_t g = list.group_start[c]; g < list.group_start[c + 1]; ++g) {
+          const ClusterGroup& grp = list.groups[g];
+          for (std::size_t k = grp.begin; k < grp.end; ++k) {
+            ASSERT_LT(list.j[k], P.n_total());
+            count_pair(i, list.j[k], list.shifts[grp.shift], seen);
           }
-          if (r2 < (long double)o.radius * o.radius) ++seen[j];
         }
+        expect_each_pair_once(i, seen, "cluster width", W);
       }
-      std::set<std::size_t> got;
-      for (const auto& [j, count] : seen) {
-        EXPECT_EQ(count, 1) << "pair (" << i << ", " << j << ") listed " << count << " times";
-        got.insert(j);
-      }
-      EXPECT_EQ(got, brute[i]) << "particle " << i << ", width " << W;
     }
   }
   P.x[0][3] = Real(double(P.x[0][3]) + 0.07);  // now >= 0.04 from its sorted position: beyond skin/2
@@ -398,6 +429,8 @@ TYPED_TEST(CellListTest, PairListHoldsEveryPairWithinTheSkin) {
   EXPECT_GT(cl.pair_list(4).items.size(), 0u);
   (void)before;
   EXPECT_THROW(cl.pair_list(P.n_total() + 1), std::invalid_argument);
+  EXPECT_THROW(cl.cluster_list(P.n_total() + 1), std::invalid_argument);
+  EXPECT_THROW(cl.cluster_list(0), std::invalid_argument);
 }
 
 }  // namespace

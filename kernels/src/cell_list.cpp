@@ -234,17 +234,32 @@ Real CellList<Real, Dim>::max_displacement(const std::array<const Real*, Dim>& x
 
 template <class Real, int Dim>
 std::size_t CellList<Real, Dim>::first_displaced(const std::array<const Real*, Dim>& x, Real limit) const {
-  const long long n = (long long)n_total_;
-  long long first = n;
+  const std::size_t n = n_total_;
+  long long first = (long long)n;
   const Real limit2 = limit * limit;
-#pragma omp parallel for schedule(static) reduction(min : first)
-  for (long long i = 0; i < n; ++i) {
+  const auto r2_at = [&](std::size_t i) {
     Real r2 = 0;
     for (int d = 0; d < Dim; ++d) {
       const Real dx = x[d][i] - x_ref_[d][i];
       r2 += dx * dx;
     }
-    if (!(r2 <= limit2) && i < first) first = i;  // NaN counts as displaced
+    return r2;
+  };
+  // Block by block without branches (the loop vectorises); a block with a displaced particle is
+  // searched again for the first one.
+  constexpr std::size_t block = 1024;
+  const long long nblocks = (long long)((n + block - 1) / block);
+#pragma omp parallel for schedule(static) reduction(min : first)
+  for (long long b = 0; b < nblocks; ++b) {
+    const std::size_t i0 = std::size_t(b) * block, i1 = std::min(n, i0 + block);
+    int far = 0;
+    for (std::size_t i = i0; i < i1; ++i) far |= int(!(r2_at(i) <= limit2));  // NaN counts as displaced
+    if (!far) continue;
+    for (std::size_t i = i0; i < i1; ++i)
+      if (!(r2_at(i) <= limit2)) {
+        first = std::min(first, (long long)i);
+        break;
+      }
   }
   return std::size_t(first);
 }
@@ -265,15 +280,148 @@ const PairList<Real, Dim>& CellList<Real, Dim>::pair_list(std::size_t width) con
 }
 
 template <class Real, int Dim>
-void CellList<Real, Dim>::fill_pair_list(PairList<Real, Dim>& list, std::size_t width) const {
-  list.width = width;
+std::array<std::array<Real, Dim>, PairList<Real, Dim>::num_shifts> CellList<Real, Dim>::shift_table() const {
+  std::array<std::array<Real, Dim>, PairList<Real, Dim>::num_shifts> t{};
   for (int s = 0; s < PairList<Real, Dim>::num_shifts; ++s) {
     int rest = s;
     for (int d = 0; d < Dim; ++d) {
-      list.shifts[s][d] = Real(rest % 3 - 1) * period_[d];
+      t[s][d] = Real(rest % 3 - 1) * period_[d];
       rest /= 3;
     }
   }
+  return t;
+}
+
+template <class Real, int Dim>
+const ClusterList<Real, Dim>& CellList<Real, Dim>::cluster_list(std::size_t width) const {
+  if (width < 1 || width > 256 || width > n_total_)
+    throw std::invalid_argument("CellList::cluster_list: width " + std::to_string(width) + " for " +
+                                std::to_string(n_total_) + " particles");
+  const std::shared_ptr<ListCache> cache = lists_;
+  std::lock_guard<std::mutex> lock(cache->mutex);
+  for (const auto& l : cache->clusters)
+    if (l->width == width) return *l;
+  auto list = std::make_unique<ClusterList<Real, Dim>>();
+  fill_cluster_list(*list, width);
+  cache->clusters.push_back(std::move(list));
+  return *cache->clusters.back();
+}
+
+template <class Real, int Dim>
+void CellList<Real, Dim>::fill_cluster_list(ClusterList<Real, Dim>& list, std::size_t width) const {
+  list.width = width;
+  list.shifts = shift_table();
+  // Clusters: up to `width` consecutive owned particles of one row of cells (cell_of_ does not
+  // decrease along the owned range, and a row is the cells of one index on the axes above x).
+  const std::size_t row_len = ncell_[0];
+  list.first.clear();
+  for (std::size_t i = 0; i < n_owned_;) {
+    list.first.push_back(std::uint32_t(i));
+    const std::size_t row = cell_of_[i] / row_len;
+    std::size_t e = i + 1;
+    while (e < n_owned_ && e - i < width && cell_of_[e] / row_len == row) ++e;
+    i = e;
+  }
+  list.first.push_back(std::uint32_t(n_owned_));
+  const std::size_t nclusters = list.num_clusters();
+  // As in fill_pair_list: radius + skin, widened by a few ulps.
+  const double reach = (double(opt_.radius) + double(opt_.skin)) * (1.0 + 64.0 * std::numeric_limits<Real>::epsilon());
+  const double reach2 = reach * reach;
+  std::vector<std::vector<std::uint32_t>> cand(nclusters);
+  std::vector<std::vector<ClusterGroup>> grp(nclusters);
+#pragma omp parallel
+  {
+    std::vector<std::pair<std::uint8_t, std::uint32_t>> found;
+#pragma omp for schedule(dynamic, 16)
+    for (long long cc = 0; cc < (long long)nclusters; ++cc) {
+      const std::size_t c = std::size_t(cc), a = list.first[c], b = list.first[c + 1];
+      std::array<double, Dim> lo, hi;
+      for (int d = 0; d < Dim; ++d) {
+        lo[d] = hi[d] = double(x_ref_[d][a]);
+        for (std::size_t i = a; i < b; ++i) {
+          lo[d] = std::min(lo[d], double(x_ref_[d][i]));
+          hi[d] = std::max(hi[d], double(x_ref_[d][i]));
+        }
+      }
+      // The stencil of the cluster's cells: one row, columns from those of its first and last.
+      found.clear();
+      const auto cell = cell_coords(cell_of_[a]);
+      const long long col_last = (long long)(cell_of_[b - 1] % row_len);
+      const auto scan = [&](std::size_t jb, std::size_t je, const std::array<double, Dim>& s, std::uint8_t id) {
+        for (std::size_t j = jb; j < je; ++j) {
+          std::array<double, Dim> p;
+          double r2 = 0;
+          for (int d = 0; d < Dim; ++d) {
+            p[d] = double(x_ref_[d][j]) + s[d];
+            const double t = p[d] < lo[d] ? lo[d] - p[d] : (p[d] > hi[d] ? p[d] - hi[d] : 0.0);
+            r2 += t * t;
+          }
+          if (!(r2 < reach2)) continue;
+          // Near the box: a candidate only if within reach of one of the cluster's particles.
+          for (std::size_t i = a; i < b; ++i) {
+            double q2 = 0;
+            for (int d = 0; d < Dim; ++d) {
+              const double t = double(x_ref_[d][i]) - p[d];
+              q2 += t * t;
+            }
+            if (q2 < reach2) {
+              found.emplace_back(id, std::uint32_t(j));
+              break;
+            }
+          }
+        }
+      };
+      for_each_stencil_segment(cell, col_last, [&](std::size_t first, std::size_t last, const std::array<long long, Dim>& wrap) {
+        std::array<double, Dim> s;
+        int id = 0, scale = 1;
+        for (int d = 0; d < Dim; ++d, scale *= 3) {
+          s[d] = double(Real(wrap[d]) * period_[d]);
+          id += int(wrap[d] + 1) * scale;
+        }
+        scan(owned_start_[first], owned_start_[last], s, std::uint8_t(id));
+        scan(n_owned_ + ghost_start_[first], n_owned_ + ghost_start_[last], s, std::uint8_t(id));
+      });
+      // One group per shift (almost always one), each in visiting order.
+      std::stable_sort(found.begin(), found.end(),
+                       [](const auto& p, const auto& q) { return p.first < q.first; });
+      auto& js = cand[c];
+      auto& gs = grp[c];
+      js.resize(found.size());
+      for (std::size_t q = 0; q < found.size(); ++q) {
+        js[q] = found[q].second;
+        if (q == 0 || found[q].first != found[q - 1].first)
+          gs.push_back(ClusterGroup{std::uint32_t(q), std::uint32_t(q), found[q].first});
+        gs.back().end = std::uint32_t(q + 1);
+      }
+    }
+  }
+  list.group_start.assign(nclusters + 1, 0);
+  std::vector<std::size_t> j_start(nclusters + 1, 0);
+  for (std::size_t c = 0; c < nclusters; ++c) {
+    list.group_start[c + 1] = list.group_start[c] + std::uint32_t(grp[c].size());
+    j_start[c + 1] = j_start[c] + cand[c].size();
+  }
+  if (j_start[nclusters] >= std::size_t(std::numeric_limits<std::uint32_t>::max()))
+    throw std::invalid_argument("CellList::cluster_list: too many candidates (" + std::to_string(j_start[nclusters]) + ")");
+  list.groups.resize(list.group_start[nclusters]);
+  list.j.resize(j_start[nclusters]);
+#pragma omp parallel for schedule(dynamic, 64)
+  for (long long cc = 0; cc < (long long)nclusters; ++cc) {
+    const std::size_t c = std::size_t(cc);
+    std::copy(cand[c].begin(), cand[c].end(), list.j.begin() + long(j_start[c]));
+    for (std::size_t g = 0; g < grp[c].size(); ++g) {
+      ClusterGroup q = grp[c][g];
+      q.begin += std::uint32_t(j_start[c]);
+      q.end += std::uint32_t(j_start[c]);
+      list.groups[list.group_start[c] + g] = q;
+    }
+  }
+}
+
+template <class Real, int Dim>
+void CellList<Real, Dim>::fill_pair_list(PairList<Real, Dim>& list, std::size_t width) const {
+  list.width = width;
+  list.shifts = shift_table();
   const auto shift_id = [this](const Range& r) {
     int id = 0, scale = 1;
     for (int d = 0; d < Dim; ++d) {
@@ -362,31 +510,24 @@ std::size_t CellList<Real, Dim>::max_ranges() const {
 }
 
 template <class Real, int Dim>
-void CellList<Real, Dim>::candidate_ranges(std::size_t cell, std::vector<Range>& out) const {
-  out.clear();
+template <class Segment>
+void CellList<Real, Dim>::for_each_stencil_segment(const std::array<long long, Dim>& cell, long long col_last,
+                                                   const Segment& segment) const {
   const long long k = opt_.cells_per_radius;
-  std::array<long long, Dim> c;
-  {
-    std::size_t rest = cell;
-    for (int d = 0; d < Dim; ++d) {
-      c[d] = (long long)(rest % ncell_[d]);
-      rest /= ncell_[d];
-    }
-  }
+  const long long n0 = (long long)ncell_[0];
   // Walk the rows of the stencil (all offsets on axes 1..Dim-1), then merge runs along x.
   std::array<long long, Dim> off;
   off.fill(-k);
   for (;;) {
     std::size_t row = 0;
-    std::array<Real, Dim> shift{};
+    std::array<long long, Dim> wrap{};
     bool inside = true;
     for (int d = Dim - 1; d >= 1; --d) {
-      long long cd = c[d] + off[d];
+      long long cd = cell[d] + off[d];
       const long long nd = (long long)ncell_[d];
       if (opt_.boundary[d] == Boundary::periodic) {
-        const long long wrap = floor_div(cd, nd);
-        cd -= wrap * nd;
-        shift[d] = Real(wrap) * period_[d];
+        wrap[d] = floor_div(cd, nd);
+        cd -= wrap[d] * nd;
       } else if (cd < 0 || cd >= nd) {
         inside = false;
         break;
@@ -395,37 +536,24 @@ void CellList<Real, Dim>::candidate_ranges(std::size_t cell, std::vector<Range>&
     }
     if (inside) {
       const std::size_t base = row * ncell_[0];
-      const long long n0 = (long long)ncell_[0];
       long long seg_first = -1, seg_last = -1;
-      Real seg_shift = 0;
       auto flush = [&]() {
-        if (seg_first < 0) return;
-        Range r;
-        r.shift = shift;
-        r.shift[0] = seg_shift;
-        r.begin = owned_start_[base + seg_first];
-        r.end = owned_start_[base + seg_last + 1];
-        if (r.end > r.begin) out.push_back(r);
-        r.begin = n_owned_ + ghost_start_[base + seg_first];
-        r.end = n_owned_ + ghost_start_[base + seg_last + 1];
-        if (r.end > r.begin) out.push_back(r);
+        if (seg_first >= 0) segment(base + std::size_t(seg_first), base + std::size_t(seg_last) + 1, wrap);
       };
-      for (long long o = -k; o <= k; ++o) {
-        long long c0 = c[0] + o;
-        Real s0 = 0;
+      for (long long o = cell[0] - k; o <= col_last + k; ++o) {
+        long long c0 = o, w0 = 0;
         if (opt_.boundary[0] == Boundary::periodic) {
-          const long long wrap = floor_div(c0, n0);
-          c0 -= wrap * n0;
-          s0 = Real(wrap) * period_[0];
+          w0 = floor_div(c0, n0);
+          c0 -= w0 * n0;
         } else if (c0 < 0 || c0 >= n0) {
           continue;
         }
-        if (seg_first >= 0 && c0 == seg_last + 1 && s0 == seg_shift) {
+        if (seg_first >= 0 && c0 == seg_last + 1 && w0 == wrap[0]) {
           seg_last = c0;
         } else {
           flush();
           seg_first = seg_last = c0;
-          seg_shift = s0;
+          wrap[0] = w0;
         }
       }
       flush();
@@ -437,6 +565,32 @@ void CellList<Real, Dim>::candidate_ranges(std::size_t cell, std::vector<Range>&
     }
     if (d == Dim) break;
   }
+}
+
+template <class Real, int Dim>
+std::array<long long, Dim> CellList<Real, Dim>::cell_coords(std::size_t cell) const {
+  std::array<long long, Dim> c;
+  for (int d = 0; d < Dim; ++d) {
+    c[d] = (long long)(cell % ncell_[d]);
+    cell /= ncell_[d];
+  }
+  return c;
+}
+
+template <class Real, int Dim>
+void CellList<Real, Dim>::candidate_ranges(std::size_t cell, std::vector<Range>& out) const {
+  out.clear();
+  const auto c = cell_coords(cell);
+  for_each_stencil_segment(c, c[0], [&](std::size_t first, std::size_t last, const std::array<long long, Dim>& wrap) {
+    Range r;
+    for (int d = 0; d < Dim; ++d) r.shift[d] = Real(wrap[d]) * period_[d];
+    r.begin = owned_start_[first];
+    r.end = owned_start_[last];
+    if (r.end > r.begin) out.push_back(r);
+    r.begin = n_owned_ + ghost_start_[first];
+    r.end = n_owned_ + ghost_start_[last];
+    if (r.end > r.begin) out.push_back(r);
+  });
 }
 
 template class CellList<float, 2>;

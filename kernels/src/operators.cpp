@@ -4,6 +4,7 @@
 #include <atomic>
 #include <cmath>
 #include <cstdlib>
+#include <limits>
 #include <stdexcept>
 
 #include "impsph/evaluators.hpp"
@@ -97,17 +98,39 @@ PositionArrays<Real, Dim> checked_inputs(const char* op, const CellList<Real, Di
   if (need_div && !out.div && in.n_owned) fail("divergence output is null");
   if (check == InputCheck::structure) return x;
   // Non-finite input would come out as silent garbage: find it (one cheap pass) and name it.
-  const long long n = (long long)in.n_total;
-  long long bad = -1;
-#pragma omp parallel for schedule(static) reduction(max : bad)
-  for (long long i = 0; i < n; ++i) {
+  // Block by block, one field at a time, without branches (the loops vectorise); a block with a
+  // bad value is searched again for the last one.
+  const std::size_t n = in.n_total;
+  constexpr std::size_t block = 1024;
+  const long long nblocks = (long long)((n + block - 1) / block);
+  const auto ok_at = [&](std::size_t i) {
     bool ok = std::isfinite(in.vol[i]) && in.vol[i] > Real(0);
     if (need_p) ok = ok && std::isfinite(in.p[i]);
     for (int d = 0; d < Dim; ++d) {
       ok = ok && std::isfinite(in.x[d][i]);
       if (need_u) ok = ok && std::isfinite(in.u[d][i]);
     }
-    if (!ok) bad = std::max(bad, i);
+    return ok;
+  };
+  const auto all_finite = [](const Real* f, std::size_t i0, std::size_t i1) {
+    int ok = 1;
+    for (std::size_t i = i0; i < i1; ++i) ok &= int(std::fabs(f[i]) <= std::numeric_limits<Real>::max());
+    return ok != 0;
+  };
+  long long bad = -1;
+#pragma omp parallel for schedule(static) reduction(max : bad)
+  for (long long b = 0; b < nblocks; ++b) {
+    const std::size_t i0 = std::size_t(b) * block, i1 = std::min(n, i0 + block);
+    int positive = 1;
+    for (std::size_t i = i0; i < i1; ++i) positive &= int(in.vol[i] > Real(0));
+    bool ok = positive && all_finite(in.vol, i0, i1) && (!need_p || all_finite(in.p, i0, i1));
+    for (int d = 0; d < Dim; ++d) ok = ok && all_finite(in.x[d], i0, i1) && (!need_u || all_finite(in.u[d], i0, i1));
+    if (ok) continue;
+    for (std::size_t i = i1; i-- > i0;)
+      if (!ok_at(i)) {
+        bad = std::max(bad, (long long)i);
+        break;
+      }
   }
   if (bad >= 0) {
     const std::size_t i = std::size_t(bad);

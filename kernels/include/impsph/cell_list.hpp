@@ -24,6 +24,13 @@
 // positions are now; it is rebuilt by the next sort()/build(), and the operators' checked mode
 // (InputCheck::full) verifies the displacement before every sweep.
 //
+// Cluster list. The SIMD sweep in 2D runs the other way round: a batch holds `width` consecutive
+// owned particles (a cluster; clusters never cross a row of cells, so each is compact), and each
+// of its candidates j is broadcast to all lanes. cluster_list(width) gives, per cluster, the
+// particles within radius + skin of the cluster's bounding box (positions of the last sort),
+// each once, in groups of one periodic shift. No lane sums are needed: lane l accumulates the
+// sums of particle first + l. Same validity contract as the pair list.
+//
 // Exceptions: the constructor throws std::invalid_argument for bad options. sort() and build()
 // throw std::invalid_argument for inconsistent sizes or null pointers, NonFinitePosition (a
 // std::invalid_argument) for a NaN or infinite position, naming the particle and the axis, and
@@ -87,6 +94,25 @@ struct PairList {
   std::array<std::array<Real, Dim>, num_shifts> shifts{};
 };
 
+// Candidates [begin, end) of ClusterList::j, all with periodic shift `shift`.
+struct ClusterGroup {
+  std::uint32_t begin;
+  std::uint32_t end;
+  std::uint8_t shift;
+};
+
+template <class Real, int Dim>
+struct ClusterList {
+  static constexpr int num_shifts = PairList<Real, Dim>::num_shifts;
+  std::size_t width = 0;
+  std::vector<std::uint32_t> first;  // cluster c: owned particles [first[c], first[c + 1])
+  std::vector<std::uint32_t> group_start;  // its groups: [group_start[c], group_start[c + 1])
+  std::vector<ClusterGroup> groups;
+  std::vector<std::uint32_t> j;  // candidate indices, grouped
+  std::array<std::array<Real, Dim>, num_shifts> shifts{};  // as PairList::shifts
+  std::size_t num_clusters() const { return first.empty() ? 0 : first.size() - 1; }
+};
+
 // A contiguous run of candidate neighbours; shift is the periodic image offset:
 // the separation to use is (x_i - shift) - x_j.
 template <class Real, int Dim>
@@ -140,6 +166,10 @@ class CellList {
   // next sort()/build().
   const PairList<Real, Dim>& pair_list(std::size_t width) const;
 
+  // The cluster list for SIMD width `width` (see "Cluster list" above), built on first use
+  // after each sort()/build(), like pair_list(). 1 <= width <= min(256, n_total()).
+  const ClusterList<Real, Dim>& cluster_list(std::size_t width) const;
+
   // Candidate ranges for the particles of one cell (cleared and refilled).
   void candidate_ranges(std::size_t cell, std::vector<Range>& out) const;
 
@@ -188,10 +218,20 @@ class CellList {
   void set_up_grid(const std::array<const Real*, Dim>& x);
   std::size_t cell_index(const std::array<Real, Dim>& pos) const;
   void fill_pair_list(PairList<Real, Dim>& list, std::size_t width) const;
+  void fill_cluster_list(ClusterList<Real, Dim>& list, std::size_t width) const;
+  std::array<std::array<Real, Dim>, PairList<Real, Dim>::num_shifts> shift_table() const;
+  std::array<long long, Dim> cell_coords(std::size_t cell) const;
+  // segment(first, last, wrap) for every run of cells [first, last) of one row and one periodic
+  // image (wrap: periods per axis) in the stencil of the cells cell .. cell + (col_last - cell[0])
+  // along x (offsets -k..k on every axis).
+  template <class Segment>
+  void for_each_stencil_segment(const std::array<long long, Dim>& cell, long long col_last,
+                                const Segment& segment) const;
 
   struct ListCache {
     std::mutex mutex;
     std::vector<std::unique_ptr<PairList<Real, Dim>>> lists;
+    std::vector<std::unique_ptr<ClusterList<Real, Dim>>> clusters;
   };
 
   Options opt_;

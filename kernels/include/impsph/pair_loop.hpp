@@ -15,8 +15,10 @@
 //
 // Reading: a window reads W consecutive particles of every j field, all inside [0, n_total);
 // nothing is read past n_total and no padding is needed.
+#include <algorithm>
 #include <array>
 #include <cstddef>
+#include <cstdint>
 #include <type_traits>
 
 #include <xsimd/xsimd.hpp>
@@ -77,6 +79,9 @@ inline void interact(const Kernel& kernel, const std::array<const Real*, Dim>& x
   if constexpr (std::is_floating_point<T>::value) {
     if (!(r2 < r2max)) return;
     ev.pair(ci, load, j, dx, kernel.grad_factor(r2), acc);
+  } else if constexpr (std::is_same<Keep, bool>::value) {  // every lane counts
+    const T f = xsimd::select(r2 < r2max, kernel.grad_factor(r2), T(0));
+    ev.pair(ci, load, j, dx, f, acc);
   } else {
     const T f = xsimd::select((r2 < r2max) && keep, kernel.grad_factor(r2), T(0));
     ev.pair(ci, load, j, dx, f, acc);
@@ -93,7 +98,69 @@ struct Loader {
   }
 };
 
+// Candidate j broadcast to every lane (the cluster traversal: lanes are particles i).
+template <class Real, class T, class Tag>
+struct BroadcastLoader {
+  T operator()(const Real* f, std::size_t j) const { return T(f[j]); }
+};
+
 }  // namespace detail
+
+// Whether the SIMD traversal of Dim dimensions runs over the cluster list (lanes are W particles
+// i, candidates broadcast) rather than over the pair list (lanes are W candidates j, one particle
+// i at a time). Measured: in 2D a particle has only ~7 windows, and its lane sums and loop exit
+// cost as much as they do; in 3D the clusters' candidate sets are too large.
+template <int Dim>
+inline constexpr bool simd_traverses_clusters = Dim == 2;
+
+// The cluster traversal (cell_list.hpp, "Cluster list"): a batch of W consecutive particles
+// against every candidate of their cluster, in the list's fixed order. Lanes beyond the cluster
+// (a short cluster, or the window moved back to stay inside [0, n_total)) are computed against
+// the wrong candidates and dropped.
+template <class Policy, class Real, int Dim, class Kernel, class Evaluator>
+void traverse_clusters(const CellList<Real, Dim>& cells, const Kernel& kernel, const PositionArrays<Real, Dim>& x,
+                       const Evaluator& ev) {
+  using T = typename Policy::value_type;
+  constexpr std::size_t W = Policy::width;
+  constexpr int NC = Evaluator::n_centre;
+  constexpr int NA = Evaluator::n_acc;
+  const ClusterList<Real, Dim>& list = cells.cluster_list(W);
+  const detail::BroadcastLoader<Real, T, Policy> load;
+  const T r2max(kernel.support2());
+  const auto cf = ev.centre_fields();
+  const std::uint32_t* first = list.first.data();
+  const std::uint32_t* group_start = list.group_start.data();
+  const ClusterGroup* groups = list.groups.data();
+  const std::uint32_t* cand = list.j.data();
+  const auto& shifts = list.shifts;
+  const std::size_t n_total = cells.n_total();
+  const long long nclusters = (long long)list.num_clusters();
+#pragma omp parallel for schedule(dynamic, 16)
+  for (long long cc = 0; cc < nclusters; ++cc) {
+    const std::size_t c = std::size_t(cc), i0 = first[c], i1 = first[c + 1];
+    const std::size_t lane0 = std::min(i0, n_total - W);
+    std::array<T, Dim> xc;
+    for (int d = 0; d < Dim; ++d) xc[d] = T::load_unaligned(x[d] + lane0);
+    std::array<T, NC> ci;
+    for (int k = 0; k < NC; ++k) ci[k] = T::load_unaligned(cf[k] + lane0);
+    std::array<T, NA> acc;
+    acc.fill(T(Real(0)));
+    for (std::uint32_t g = group_start[c]; g < group_start[c + 1]; ++g) {
+      const ClusterGroup grp = groups[g];
+      std::array<T, Dim> xi;
+      for (int d = 0; d < Dim; ++d) xi[d] = xc[d] - T(shifts[grp.shift][d]);
+      for (std::uint32_t k = grp.begin; k < grp.end; ++k)
+        detail::interact<Real, Dim>(kernel, x, xi, ci, ev, load, cand[k], acc, r2max, true);
+    }
+    alignas(64) Real sums[NA][W];
+    for (int k = 0; k < NA; ++k) acc[k].store_aligned(sums[k]);
+    for (std::size_t i = i0; i < i1; ++i) {
+      std::array<Real, NA> out;
+      for (int k = 0; k < NA; ++k) out[k] = sums[k][i - lane0];
+      ev.finish(i, out);
+    }
+  }
+}
 
 // The traversal: evaluator ev for every owned particle against its candidates, with Policy's
 // value type. x are the positions of the sweep (sorted like the cell list; they may have moved
@@ -109,6 +176,7 @@ void traverse(const CellList<Real, Dim>& cells, const Kernel& kernel, const Posi
   if constexpr (W > 1) {
     if (cells.n_total() < W)  // the scalar tail: fewer particles than one batch
       return traverse<ScalarPolicy<Real, typename Policy::arch_type>>(cells, kernel, x, ev);
+    if constexpr (simd_traverses_clusters<Dim>) return traverse_clusters<Policy>(cells, kernel, x, ev);
   }
   const PairList<Real, Dim>& list = cells.pair_list(W);
   using Tag = std::conditional_t<(W > 1), Policy, typename ScalarTag<Policy>::type>;
