@@ -62,15 +62,19 @@ void run_steps(benchmark::State& state, ImpactRun<Real>& run, long& iters, long&
   }
 }
 
-// Exactly k iterations per step: the tolerances cannot be met, and relaxation with alpha 0.5 at
-// CFL 1 keeps the iterates bounded (|beta| ~ 0.6, docs/method.md, section 3).
+// Exactly k iterations per step: the tolerances cannot be met (fixed steps: no step control
+// gives up on them), and relaxation with alpha 0.5 at CFL 1 keeps the iterates bounded
+// (|beta| ~ 0.6, docs/method.md, section 3). solver "anderson": the same steps with Anderson
+// acceleration at its default depth, whose cost over the relaxed rows is its history's.
 template <class Real>
-void imp_iterations(benchmark::State& state, int nx, int k, int threads) {
+void imp_iterations(benchmark::State& state, int nx, int k, int threads, const std::string& solver = "relax") {
   set_threads(threads);
   RunConfig cfg;
   cfg.scene.nx = nx;
   cfg.run.cfl = 1.0;
+  cfg.run.dt_control = DtControl::fixed;
   cfg.integrator.scheme = "imp-geometric";
+  cfg.solver.solver = solver;
   cfg.solver.relax = Relaxation::fixed;
   cfg.solver.alpha = 0.5;
   cfg.integrator.tol = 1e-30;
@@ -120,6 +124,15 @@ void register_imp_benchmarks() {
       add("ImpIterations/real:float" + tail, [=](benchmark::State& s) { imp_iterations<float>(s, nx, k, threads); });
       add("ImpIterations/real:double" + tail, [=](benchmark::State& s) { imp_iterations<double>(s, nx, k, threads); });
     }
+  }
+  // Anderson at N = 1e5 (its overhead per iteration over the relaxed rows above).
+  for (int threads : {1, 2}) {
+    const std::string tail =
+        "/dim:2/nx:316/n:100000/k:" + std::to_string(k) + "/solver:anderson/omp:" + std::to_string(threads);
+    add("ImpIterations/real:float" + tail,
+        [=](benchmark::State& s) { imp_iterations<float>(s, 316, k, threads, "anderson"); });
+    add("ImpIterations/real:double" + tail,
+        [=](benchmark::State& s) { imp_iterations<double>(s, 316, k, threads, "anderson"); });
   }
   for (const std::string& scheme : scheme_names())
     add("Steps/scheme:" + scheme + "/real:double/dim:2/nx:100/omp:2",

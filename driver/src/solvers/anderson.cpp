@@ -8,8 +8,14 @@
 // error falls like B / (1 + sqrt(1 + B^2)) per sweep instead of relaxation's B / sqrt(1 + B^2)
 // (B the spectral radius, ~CFL for the IMP).
 //
-// Safeguards: the Gram matrix dF^T dF is kept incrementally (one fused pass of dot products per
-// iteration, summed in fixed chunks: thread-count independent); columns are dropped, oldest
+// Passes over the history: two per iteration. The first forms f_k, G_k and the new difference
+// column and, chunk by chunk while they are in cache, the dot products (summed in fixed chunks:
+// thread-count independent); the second forms z_k+1. The history holds dF and
+// dE = dG - (1 - beta) dF (beta is constant while a history lives: a change of the damping
+// clears it), so the second pass reads one column per difference, not two. The best iterate is
+// one of two buffers of (z, f), not a copy.
+//
+// Safeguards: the Gram matrix dF^T dF is kept incrementally (one column per iteration); columns are dropped, oldest
 // first, while its Jacobi-scaled condition number exceeds 1e12. The best iterate of the step is
 // kept: when the residual grows past twice the best, the history restarts from the best iterate
 // with the damping halved (down to 1e-3), so the method degrades towards a convergent relaxation
@@ -43,12 +49,12 @@ class Anderson final : public FixedPointSolver<Real> {
       return b;
     };
     for (int j = 0; j < m_; ++j) dF_.push_back(alloc("dF" + std::to_string(j)));
-    for (int j = 0; j < m_; ++j) dG_.push_back(alloc("dG" + std::to_string(j)));
-    f_prev_ = alloc("f_prev");
+    for (int j = 0; j < m_; ++j) dE_.push_back(alloc("dE" + std::to_string(j)));
+    for (int b = 0; b < 2; ++b) {
+      z_[b] = alloc("z" + std::to_string(b));
+      f_[b] = alloc("f" + std::to_string(b));
+    }
     g_prev_ = alloc("g_prev");
-    z_prev_ = alloc("z_prev");
-    z_best_ = alloc("z_best");
-    f_best_ = alloc("f_best");
   }
 
   void start(const FixedPointProblem<Real>& problem) override {
@@ -57,6 +63,7 @@ class Anderson final : public FixedPointSolver<Real> {
     head_ = 0;
     have_prev_ = false;
     best_ = std::numeric_limits<double>::infinity();
+    best_buf_ = -1;
     step_beta_ = beta_;
     since_best_ = 0;
   }
@@ -66,9 +73,9 @@ class Anderson final : public FixedPointSolver<Real> {
   // The best evaluated iterate of the step (unweighted), for a step that did not converge: its
   // next iterate would be an extrapolation nobody evaluated.
   void finish_unconverged(const Block<Real>& z) override {
-    if (!std::isfinite(best_)) return;
+    if (!std::isfinite(best_) || best_buf_ < 0) return;
     const std::vector<double>& w = problem_.weights;
-    const auto zb = ptrs(z_best_);
+    const auto zb = ptrs(z_[best_buf_]);
     const long long n = (long long)z.n;
 #pragma omp parallel for schedule(static)
     for (long long i = 0; i < n; ++i)
@@ -76,42 +83,23 @@ class Anderson final : public FixedPointSolver<Real> {
   }
 
   bool update(const Block<Real>& z, const Block<Real>& g, int, double) override {
-    const std::vector<double>& w = problem_.weights;
-    const std::size_t n = z.n;
     const int slot = head_;
     const bool push = have_prev_;
-    // One pass per component: f_k, G_k (weighted), the new difference column, the previous iterate.
-    for (int c = 0; c < k_; ++c) {
-      const Real* zc = z.c[std::size_t(c)];
-      const Real* gc = g.c[std::size_t(c)];
-      Real* fp = store_.data(f_prev_[std::size_t(c)]);
-      Real* gp = store_.data(g_prev_[std::size_t(c)]);
-      Real* zp = store_.data(z_prev_[std::size_t(c)]);
-      Real* df = store_.data(dF_[std::size_t(slot)][std::size_t(c)]);
-      Real* dg = store_.data(dG_[std::size_t(slot)][std::size_t(c)]);
-      const double wc = w[std::size_t(c)];
-#pragma omp parallel for simd schedule(static)
-      for (std::size_t i = 0; i < n; ++i) {
-        const double zw = double(zc[i]) * wc, gw = double(gc[i]) * wc, f = gw - zw;
-        if (push) {
-          df[i] = Real(f - double(fp[i]));
-          dg[i] = Real(gw - double(gp[i]));
-        }
-        fp[i] = Real(f);
-        gp[i] = Real(gw);
-        zp[i] = Real(zw);
-      }
-    }
+    // f_k-1 and z_k-1 are in buffer cur_; f_k and z_k go there too (in place) unless it holds
+    // the best iterate.
+    const int prev = cur_;
+    cur_ = best_buf_ == prev ? 1 - prev : prev;
     if (push) {
       count_ = std::min(count_ + 1, m_);
       head_ = (head_ + 1) % m_;
     }
     have_prev_ = true;
 
-    // Gram column of the new difference and the right-hand side dF^T f, with |f|^2: one pass.
+    // f_k, G_k (weighted), the new difference column, with the Gram column of the new
+    // difference, the right-hand side dF^T f and |f|^2: one pass.
     const std::vector<int> cols = columns();
     const int nc = int(cols.size());
-    std::vector<double> dots = multi_dot(n, nc, push, slot, cols);
+    std::vector<double> dots = first_pass(z, g, prev, push, slot, cols);
     const double fnorm = std::sqrt(dots.back());
     if (push)
       for (int j = 0; j < nc; ++j) gram_(cols[std::size_t(j)], slot) = gram_(slot, cols[std::size_t(j)]) = dots[std::size_t(j)];
@@ -130,8 +118,7 @@ class Anderson final : public FixedPointSolver<Real> {
     if (fnorm <= best_) {
       if (fnorm < 0.99 * best_) since_best_ = 0;
       best_ = fnorm;
-      copy(z_prev_, z_best_, n);
-      copy(f_prev_, f_best_, n);
+      best_buf_ = cur_;
     }
     if (++since_best_ > m_) {
       // Stagnation: the history describes a map the iterates have left (the problem is not
@@ -163,25 +150,49 @@ class Anderson final : public FixedPointSolver<Real> {
     return c;
   }
 
+  // Writes f_k, z_k (weighted) into buffer cur_, G_k into g_prev_ and, if push, the difference
+  // column of ring slot `slot` (from buffer prev and the previous G); returns
   // dots = [dF_j . dF_slot (if push), dF_j . f (j in cols), f . f], summed block by block in a
   // fixed order (thread-count independent); within a block one column at a time, so every inner
   // loop is a plain dot product the compiler vectorises.
-  std::vector<double> multi_dot(std::size_t n, int nc, bool push, int slot, const std::vector<int>& cols) const {
+  std::vector<double> first_pass(const Block<Real>& z, const Block<Real>& g, int prev, bool push, int slot,
+                                 const std::vector<int>& cols) const {
+    const std::vector<double>& w = problem_.weights;
+    const int nc = int(cols.size());
     const int nd = (push ? 2 * nc : nc) + 1;
-    const auto f = ptrs(f_prev_);
-    const auto dslot = ptrs(dF_[std::size_t(slot)]);
+    const double keep = 1.0 - step_beta_;
+    const auto fp = ptrs(f_[prev]), f = ptrs(f_[cur_]), zk = ptrs(z_[cur_]), gp = ptrs(g_prev_);
+    const auto dslot = ptrs(dF_[std::size_t(slot)]), eslot = ptrs(dE_[std::size_t(slot)]);
     std::vector<std::vector<Real*>> dcols;
     for (int j = 0; j < nc; ++j) dcols.push_back(ptrs(dF_[std::size_t(cols[std::size_t(j)])]));
     return reduce_in_chunks(
-        n, std::vector<double>(std::size_t(nd), 0.0),
+        z.n, std::vector<double>(std::size_t(nd), 0.0),
         [&](std::size_t i0, std::size_t i1, std::vector<double>& s) {
           const std::size_t len = i1 - i0;
           for (int c = 0; c < k_; ++c) {
-            const Real* fc = f[std::size_t(c)] + i0;
+            const std::size_t cc = std::size_t(c);
+            const Real* zc = z.c[cc];
+            const Real* gc = g.c[cc];
+            Real *fo = f[cc], *zo = zk[cc], *go = gp[cc], *df = dslot[cc], *de = eslot[cc];
+            const Real* fi = fp[cc];
+            const double wc = w[cc];
+#pragma omp simd
+            for (std::size_t i = i0; i < i1; ++i) {
+              const double zw = double(zc[i]) * wc, gw = double(gc[i]) * wc, fk = gw - zw;
+              if (push) {
+                const Real dfi = Real(fk - double(fi[i]));
+                df[i] = dfi;
+                de[i] = Real(double(Real(gw - double(go[i]))) - keep * double(dfi));
+              }
+              fo[i] = Real(fk);
+              go[i] = Real(gw);
+              zo[i] = Real(zw);
+            }
+            const Real* fc = fo + i0;
             s[std::size_t(nd - 1)] += block_ops::dot(fc, fc, len);
             for (int j = 0; j < nc; ++j) {
-              const Real* fj = dcols[std::size_t(j)][std::size_t(c)] + i0;
-              if (push) s[std::size_t(j)] += block_ops::dot(fj, dslot[std::size_t(c)] + i0, len);
+              const Real* fj = dcols[std::size_t(j)][cc] + i0;
+              if (push) s[std::size_t(j)] += block_ops::dot(fj, dslot[cc] + i0, len);
               s[std::size_t((push ? nc : 0) + j)] += block_ops::dot(fj, fc, len);
             }
           }
@@ -223,19 +234,10 @@ class Anderson final : public FixedPointSolver<Real> {
     return {};
   }
 
-  void copy(const Fields& from, const Fields& to, std::size_t n) const {
-    for (int c = 0; c < k_; ++c) {
-      const Real* src = store_.data(from[std::size_t(c)]);
-      Real* dst = store_.data(to[std::size_t(c)]);
-#pragma omp parallel for simd schedule(static)
-      for (std::size_t i = 0; i < n; ++i) dst[i] = src[i];
-    }
-  }
-
   // z = z_best + beta f_best: a damped plain step from the best iterate.
   void restart_from_best(const Block<Real>& z) {
     const std::vector<double>& w = problem_.weights;
-    const auto zb = ptrs(z_best_), fb = ptrs(f_best_);
+    const auto zb = ptrs(z_[best_buf_]), fb = ptrs(f_[best_buf_]);
     const long long n = (long long)z.n;
 #pragma omp parallel for schedule(static)
     for (long long i = 0; i < n; ++i)
@@ -245,18 +247,15 @@ class Anderson final : public FixedPointSolver<Real> {
       }
   }
 
-  // z_k+1 = G_k - dG gamma - (1 - beta)(f_k - dF gamma), unweighted back into z; block by block,
-  // one column at a time (axpy loops the compiler vectorises).
+  // z_k+1 = G_k - (1 - beta) f_k - dE gamma, unweighted back into z; block by block, one column
+  // at a time (axpy loops the compiler vectorises).
   void next_iterate(const Block<Real>& z, const std::vector<int>& cols, const std::vector<double>& gamma) {
     const std::vector<double>& w = problem_.weights;
     const int nc = int(cols.size());
     const double keep = 1.0 - step_beta_;
-    const auto gp = ptrs(g_prev_), fp = ptrs(f_prev_);
-    std::vector<std::vector<Real*>> dg, df;
-    for (int j = 0; j < nc; ++j) {
-      dg.push_back(ptrs(dG_[std::size_t(cols[std::size_t(j)])]));
-      df.push_back(ptrs(dF_[std::size_t(cols[std::size_t(j)])]));
-    }
+    const auto gp = ptrs(g_prev_), fp = ptrs(f_[cur_]);
+    std::vector<std::vector<Real*>> de;
+    for (int j = 0; j < nc; ++j) de.push_back(ptrs(dE_[std::size_t(cols[std::size_t(j)])]));
     const std::size_t n = z.n;
     const long long nchunks = (long long)((n + reduction_chunk - 1) / reduction_chunk);
 #pragma omp parallel for schedule(static)
@@ -268,11 +267,10 @@ class Anderson final : public FixedPointSolver<Real> {
         const Real* f = fp[std::size_t(c)] + i0;
         for (std::size_t i = 0; i < len; ++i) v[i] = double(g[i]) - keep * double(f[i]);
         for (int j = 0; j < nc; ++j) {
-          const Real* dgj = dg[std::size_t(j)][std::size_t(c)] + i0;
-          const Real* dfj = df[std::size_t(j)][std::size_t(c)] + i0;
+          const Real* dej = de[std::size_t(j)][std::size_t(c)] + i0;
           const double gj = gamma[std::size_t(j)];
 #pragma omp simd
-          for (std::size_t i = 0; i < len; ++i) v[i] -= gj * (double(dgj[i]) - keep * double(dfj[i]));
+          for (std::size_t i = 0; i < len; ++i) v[i] -= gj * double(dej[i]);
         }
         Real* out = z.c[std::size_t(c)] + i0;
         const double inv_w = 1.0 / w[std::size_t(c)];
@@ -286,7 +284,7 @@ class Anderson final : public FixedPointSolver<Real> {
   void keep_in_domain(const Block<Real>& z) {
     if (!problem_.outside) return;
     const std::vector<double>& w = problem_.weights;
-    const auto zp = ptrs(z_prev_);
+    const auto zp = ptrs(z_[cur_]);
     const long long n = (long long)z.n;
     for (int halvings = 0; halvings <= 30; ++halvings) {
       if (problem_.outside(z) == 0) return;
@@ -307,8 +305,10 @@ class Anderson final : public FixedPointSolver<Real> {
   int k_, m_;
   double beta_;
   FixedPointProblem<Real> problem_;
-  std::vector<Fields> dF_, dG_;  // ring buffers of differences (weighted)
-  Fields f_prev_, g_prev_, z_prev_, z_best_, f_best_;
+  std::vector<Fields> dF_, dE_;  // ring buffers of differences (weighted): dF, dG - (1 - beta) dF
+  std::array<Fields, 2> z_, f_;  // z_k and f_k (weighted) in buffer cur_, the best in best_buf_
+  Fields g_prev_;                // G_k (weighted)
+  int cur_ = 0, best_buf_ = -1;
   Eigen::MatrixXd gram_;  // dF_i . dF_j, indexed by ring slot
   int count_ = 0, head_ = 0;
   bool have_prev_ = false;
