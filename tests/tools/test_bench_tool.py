@@ -198,6 +198,22 @@ class TargetsTest(ToolCase):
         lines = p.stdout.splitlines()
         self.assertIn("baseline", lines[0])
         self.assertEqual([ln.startswith("MET") for ln in lines], [True, False, True, True, False])
+        # Anderson's overhead per iteration over a relaxed one, as a fraction of a sweep of 4 ms:
+        # (60 - 40) ms / 20 iterations = 1 ms = 0.25 of it (met); 2 threads 1.5 ms = 0.375 (not met).
+        imp = "ImpIterations/real:float/dim:2/nx:316/n:100000/k:20/{}omp:{}/real_time"
+        src = self.write("a.json", doc(
+            row(base.format("simd", "float", 1), 4.0, items=1.2e9),
+            row(base.format("simd", "float", 2), 4.0, items=2.3e9),
+            row(imp.format("", 1), 40.0, items=500.0),
+            row(imp.format("solver:anderson/", 1), 60.0, items=333.0),
+            row(imp.format("", 2), 40.0, items=500.0),
+            row(imp.format("solver:anderson/", 2), 70.0, items=285.0)))
+        old = self.write("ab.json", doc(row(imp.format("", 2), 100.0, items=200.0)))
+        lines = self.tool("targets", src, "--baseline", old).stdout.splitlines()
+        anderson = [ln for ln in lines if "Anderson" in ln]
+        self.assertEqual([ln.startswith("MET") for ln in anderson], [True, False])
+        self.assertIn("0.375 (target <= 0.25)", anderson[1])
+        self.assertTrue([ln for ln in lines if "IMP iterations/s" in ln and "baseline" in ln][0].startswith("MET"))
 
 
 class HelpersTest(unittest.TestCase):

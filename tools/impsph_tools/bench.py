@@ -518,9 +518,11 @@ def plot(doc, out_dir):
 
 
 def _lookup(rows, family, **fields):
+    """The first row of the family whose name has these fields; a field given as None must be
+    absent (e.g. solver=None: the relaxed ImpIterations rows, not the Anderson ones)."""
     for name, row in rows.items():
         fam, f = parse_name(name)
-        if fam == family and all(f.get(k) == str(v) for k, v in fields.items()):
+        if fam == family and all((k not in f) if v is None else f.get(k) == str(v) for k, v in fields.items()):
             return row
     return None
 
@@ -537,6 +539,9 @@ def targets(doc, base_doc=None):
 
     def check(text, value, goal):
         out.append((text, value, goal, value is not None and value >= goal))
+
+    def check_at_most(text, value, goal):
+        out.append((text, value, -goal, value is not None and value <= goal))  # a negative goal: "<="
 
     def info(text, value):
         out.append((text, value, None, True))
@@ -568,9 +573,24 @@ def targets(doc, base_doc=None):
         s1 = ips(_lookup(rows, "GradDiv", dim=dim, hdx=hdx, path="scalar", real="float", n=n, omp=1))
         if s1 and dim == 2:
             check(f"{dim}D h/dx={hdx}: SIMD / scalar path, float, 1 thread", f1 / s1, 8.0)
-    imp = ips(_lookup(rows, "ImpIterations", real="float", nx=316, omp=2))
+    imp = ips(_lookup(rows, "ImpIterations", real="float", nx=316, omp=2, solver=None))
     if imp is not None:
         check("IMP iterations/s, 2D N=1e5 float, 2 threads", imp, 300.0)
+        b = ips(_lookup(base, "ImpIterations", real="float", nx=316, omp=2, solver=None))
+        if b:
+            check("IMP iterations/s, 2D N=1e5 float, 2 threads / baseline (same session)", imp / b, 2.0)
+    # Anderson's cost per iteration over a relaxed one, as a fraction of a sweep (the GradDiv row
+    # of the same size, precision and threads).
+    for real in ("float", "double"):
+        for omp in (1, 2):
+            a = _lookup(rows, "ImpIterations", real=real, nx=316, omp=omp, solver="anderson")
+            r = _lookup(rows, "ImpIterations", real=real, nx=316, omp=omp, solver=None)
+            s = _lookup(rows, "GradDiv", path="simd", real=real, dim=2, hdx=2, n=100000, omp=omp)
+            ta, tr, ts = (metric_value(x, "real_time") if x else None for x in (a, r, s))
+            if ta and tr and ts:
+                k = float(next(parse_name(n)[1].get("k", 1) for n, x in rows.items() if x is a))
+                check_at_most(f"Anderson overhead per iteration / sweep, 2D N=1e5 {real} {omp} thr",
+                              (ta - tr) / k / ts, 0.25)
     return out
 
 
@@ -581,5 +601,6 @@ def format_targets(results):
         if goal is None:
             lines.append(f"         {text}: {v}")
         else:
-            lines.append(f"{'MET    ' if met else 'NOT MET'}  {text}: {v} (target >= {goal:g})")
+            bound = f"<= {-goal:g}" if goal < 0 else f">= {goal:g}"
+            lines.append(f"{'MET    ' if met else 'NOT MET'}  {text}: {v} (target {bound})")
     return "\n".join(lines)

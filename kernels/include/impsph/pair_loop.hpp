@@ -15,6 +15,10 @@
 //
 // Reading: a window reads W consecutive particles of every j field, all inside [0, n_total);
 // nothing is read past n_total and no padding is needed.
+//
+// In 2D the SIMD policy walks the cluster list instead (traverse_clusters below): W particles i
+// in the lanes, each candidate broadcast; the same fixed order per particle, so the same
+// independence of the thread count.
 #include <algorithm>
 #include <array>
 #include <cstddef>
