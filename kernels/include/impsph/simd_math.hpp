@@ -32,6 +32,21 @@ xsimd::batch<T, A> mul_add(const xsimd::batch<T, A>& a, const xsimd::batch<T, A>
   return xsimd::fma(a, b, c);
 }
 
+// c - a * b, fused on batches like mul_add; scalars stay a multiply and a subtraction.
+inline float nmul_add(float a, float b, float c) { return c - a * b; }
+inline double nmul_add(double a, double b, double c) { return c - a * b; }
+template <class T, class A>
+xsimd::batch<T, A> nmul_add(const xsimd::batch<T, A>& a, const xsimd::batch<T, A>& b,
+                            const xsimd::batch<T, A>& c) {
+#if XSIMD_WITH_AVX512F
+  if constexpr (std::is_base_of<xsimd::avx512f, A>::value) {
+    if constexpr (std::is_same<T, float>::value) return _mm512_fnmadd_ps(a, b, c);
+    if constexpr (std::is_same<T, double>::value) return _mm512_fnmadd_pd(a, b, c);
+  }
+#endif
+  return xsimd::fnma(a, b, c);
+}
+
 inline float lane_sum(float x) { return x; }
 inline double lane_sum(double x) { return x; }
 template <class T, class A>

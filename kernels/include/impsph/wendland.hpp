@@ -55,7 +55,7 @@ struct WendlandC2 {
   // F with grad_i W_ij = F (r_i - r_j): a polynomial in q, no division by r.
   template <class T>
   T grad_factor(const T& r2) const {
-    const T t = T(Real(1)) - sqrt_of(r2) * T(half_inv_h);
+    const T t = nmul_add(sqrt_of(r2), T(half_inv_h), T(Real(1)));
     return T(grad_coef) * (t * t * t);
   }
 
