@@ -20,6 +20,12 @@ include(GNUInstallDirs)  # before any target uses CMAKE_INSTALL_* (a first confi
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(impsphXsimd)
 find_package(OpenMP REQUIRED COMPONENTS CXX)
+# The distributed-memory path (impsph::mpi, and the driver under mpirun): on when MPI is found.
+find_package(MPI QUIET COMPONENTS CXX)
+option(IMPSPH_MPI "Build the MPI domain decomposition (impsph::mpi and the driver's distributed runs)" ${MPI_CXX_FOUND})
+if(IMPSPH_MPI)
+  find_package(MPI REQUIRED COMPONENTS CXX)
+endif()
 
 if(IMPSPH_NATIVE)
   add_compile_options(-march=native)

@@ -28,4 +28,17 @@ target_compile_features(kernels PUBLIC cxx_std_17)
 install(TARGETS kernels EXPORT impsphTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} COMPONENT kernels
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR} COMPONENT kernels)
-install(DIRECTORY include/impsph DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} COMPONENT kernels)
+install(DIRECTORY include/impsph DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} COMPONENT kernels
+        PATTERN mpi EXCLUDE PATTERN mpi.hpp EXCLUDE)
+
+# impsph::mpi: halo exchange, migration, the RCB partition and rank-order reductions for host codes
+# that own their arrays (header-only; impsph::kernels itself stays free of MPI).
+if(IMPSPH_MPI)
+  add_library(kernels_mpi INTERFACE)
+  add_library(impsph::mpi ALIAS kernels_mpi)
+  set_target_properties(kernels_mpi PROPERTIES EXPORT_NAME mpi)
+  target_link_libraries(kernels_mpi INTERFACE kernels MPI::MPI_CXX)
+  install(TARGETS kernels_mpi EXPORT impsphTargets COMPONENT kernels)
+  install(DIRECTORY include/impsph/mpi DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/impsph COMPONENT kernels)
+  install(FILES include/impsph/mpi.hpp DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/impsph COMPONENT kernels)
+endif()
