@@ -14,6 +14,10 @@ add_library(impsph_driver STATIC ${impsph_driver_sources})
 target_include_directories(impsph_driver PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(impsph_driver PUBLIC impsph::kernels fmt::fmt nlohmann_json::nlohmann_json Eigen3::Eigen
                                     CLI11::CLI11)
+if(IMPSPH_MPI)
+  target_link_libraries(impsph_driver PUBLIC impsph::mpi)
+  target_compile_definitions(impsph_driver PUBLIC IMPSPH_HAVE_MPI=1)
+endif()
 
 add_executable(impsph src/app/main.cpp)
 target_link_libraries(impsph PRIVATE impsph_driver)

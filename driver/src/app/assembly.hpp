@@ -1,6 +1,8 @@
 #pragma once
 // A run put together from its configuration: the scene's particles, the model, the integrator
 // and the run loop over them. The command line, the tests and the benchmarks all build runs here.
+// Under mpirun (a distributed world()) each rank builds an even share of the scene's particles,
+// in the scene's order, and the first sort moves them to their domains.
 #include <cmath>
 #include <limits>
 #include <memory>
@@ -13,6 +15,8 @@
 #include "impsph/wendland.hpp"
 
 #include "app/run_config.hpp"
+#include "parallel/collective.hpp"
+#include "parallel/distribution.hpp"
 #include "run/run_loop.hpp"
 
 namespace impsph {
@@ -21,7 +25,12 @@ template <class Real, int Dim>
 struct Assembly {
   explicit Assembly(const RunConfig& c) : Assembly(c, make_scene(c.scene)) {}
   // A run of a scene made elsewhere (tests: scenes that are not in the registry).
-  Assembly(const RunConfig& c, Scene s) try : config(c), scene(std::move(s)), particles(scene.count) {
+  Assembly(const RunConfig& c, Scene s, const Communicator& comm = world()) try
+      : config(c), scene(std::move(s)), particles(share(scene.count, comm).second) {
+    particles.set_comm(comm);
+    first_ = share(scene.count, comm).first;
+    for (std::size_t i = 0; i < particles.size(); ++i) particles.ids()[i] = std::uint32_t(first_ + i);
+    particles.set_distribution(make_distribution<Real, Dim>(comm, scene.domain, c.neighbours.rebalance_threshold));
     try {
       const WendlandC2<Real, Dim> kernel{Real(scene.h)};
     } catch (const std::invalid_argument& e) {
@@ -37,7 +46,7 @@ struct Assembly {
     spec.h = scene.h;
     spec.terms = scene.terms;
     model = make_model<Real, Dim>(spec);
-    fill_particles();
+    collectively(comm, [&] { fill_particles(); });
     const double e0 = model->energies(particles).total();
     IntegratorSpec is;
     is.model = spec;
@@ -104,12 +113,23 @@ struct Assembly {
   double dt = 0, t_end = 0;  // in time
 
  private:
+  std::size_t first_ = 0;  // this rank's first particle in the scene's order
+ public:
+
+ private:
+  // This rank's even share of n particles: the first and how many.
+  static std::pair<std::size_t, std::size_t> share(std::size_t n, const Communicator& comm) {
+    const auto at = [&](int r) { return std::size_t((unsigned long long)n * unsigned(r) / unsigned(comm.size())); };
+    return {at(comm.rank()), at(comm.rank() + 1) - at(comm.rank())};
+  }
+
   // The scene's particles; a density given by its pressure comes from the model's EOS.
   void fill_particles() {
     const auto x = particles[particles.x()], u = particles[particles.u()];
     Real* rho = particles[particles.rho()];
     Real* m = particles[particles.m()];
-    for (std::size_t q = 0; q < scene.count; ++q) {
+    for (std::size_t i = 0; i < particles.size(); ++i) {
+      const std::size_t q = first_ + i;
       const ParticleInit p = scene.particle(q);
       const double density = p.rho > 0 ? p.rho : model->density(p.p);
       if (!(density > 0) || !std::isfinite(density))
@@ -117,11 +137,11 @@ struct Assembly {
                                                 "EOS (a smaller --mach?)",
                                                 config.scene.name, p.p, q, config.model.eos));
       for (int d = 0; d < Dim; ++d) {
-        x[d][q] = Real(p.x[std::size_t(d)]);
-        u[d][q] = Real(p.u[std::size_t(d)]);
+        x[d][i] = Real(p.x[std::size_t(d)]);
+        u[d][i] = Real(p.u[std::size_t(d)]);
       }
-      rho[q] = Real(density);
-      m[q] = Real(density * p.volume);
+      rho[i] = Real(density);
+      m[i] = Real(density * p.volume);
     }
   }
 };

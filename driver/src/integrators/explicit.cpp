@@ -51,12 +51,12 @@ class ExplicitIntegrator : public Integrator<typename M::real_type, M::dim> {
     }
     nb_.prepare(P, x);  // may reorder every field: the arrays are looked up after it
     const auto& C = P;
-    model_.operators(nb_, C[x], C[u], C[vol_], C[p_], P[grad_], P[div_], n);
+    model_.operators(nb_, P, x, u, vol_, p_, grad_, div_);
     const auto grad = P[grad_], a = P[a_];
     const auto uc = C[u];
     const Real *div = P[div_], *rho = P[rho_id], *vol = P[vol_], *p = P[p_];
     Real* d = P[d_];
-    const auto s = deterministic_sums<2>(n, [&](std::size_t i) {
+    const auto s = global_sums<2>(P.comm(), n, [&](std::size_t i) {
       M::rates(grad, div, rho, i, a, d);
       return M::powers(grad, div, uc, vol, p, i);
     });
@@ -79,7 +79,7 @@ class ExplicitIntegrator : public Integrator<typename M::real_type, M::dim> {
       }
       rhos[i] = rho[i] + c * d[i];
     }
-    check_physical<Real, Dim>(C[xs_], C[us_], rhos, n, "intermediate stage");
+    check_physical<Real, Dim>(C[xs_], C[us_], rhos, n, "intermediate stage", P.comm());
   }
 
   // acc += w * (x-rate, a_, d_); first starts the sums.

@@ -121,8 +121,7 @@ class ImpIntegrator final : public Integrator<typename M::real_type, M::dim> {
     build_mid_state(P, dt, it);
     const VectorId<Dim>& xs = cfg_.positions == MidPositions::mid ? x_mid_ : P.x();
     nb_.prepare(P, xs);
-    model_.operators(nb_, std::as_const(P)[xs], std::as_const(P)[u_mid_], P[vol_], P[p_mid_], P[grad_], P[div_],
-                     P.size());
+    model_.operators(nb_, P, xs, u_mid_, vol_, p_mid_, grad_, div_);
     last_ = rates_and_residuals(P, dt, last_powers_);
   }
 
@@ -133,7 +132,7 @@ class ImpIntegrator final : public Integrator<typename M::real_type, M::dim> {
     pb.weights.assign(std::size_t(Dim), dt / model_.sound_speed());
     pb.weights.push_back(dt / model_.reference_density());
     // The weighted norm is sqrt(sum r_i^2): about tol sqrt(n) when the percentile meets tol.
-    pb.target_norm = cfg_.tol * std::sqrt(double(P.size()));
+    pb.target_norm = cfg_.tol * std::sqrt(double(P.comm().sum((long long)P.size())));
     const Real dtr = Real(dt);
     pb.outside = [&P, dtr](const Block<Real>& z) {
       const Real* rho = P[P.rho()];
@@ -142,7 +141,7 @@ class ImpIntegrator final : public Integrator<typename M::real_type, M::dim> {
       long long bad = 0;
 #pragma omp parallel for schedule(static) reduction(+ : bad)
       for (long long i = 0; i < n; ++i) bad += Rule::defined(rho[i], rho[i] + dtr * d[i]) ? 0 : 1;
-      return bad;
+      return P.comm().sum(bad);
     };
     return pb;
   }
@@ -165,7 +164,7 @@ class ImpIntegrator final : public Integrator<typename M::real_type, M::dim> {
     for (long long q = 0; q < (long long)batches; ++q)
       bad += mid_state_at<B>(f, std::size_t(q) * W, dt, load_b, store_b) ? 0 : 1;
     for (std::size_t i = batches * W; i < n; ++i) bad += mid_state_at<Real>(f, i, dt, load_s, store_s) ? 0 : 1;
-    if (bad > 0)
+    if (P.comm().sum(bad) > 0)
       throw Diverged("fixed-point iteration " + std::to_string(it) + " left the mid-point rule's domain (" +
                      Rule::scheme + ": the mid-point density is not positive)");
   }
@@ -207,7 +206,7 @@ class ImpIntegrator final : public Integrator<typename M::real_type, M::dim> {
     const auto u_mid = std::as_const(P)[u_mid_];
     const Real *div = P[div_], *rho_mid = P[rho_mid_], *vol = P[vol_], *p_mid = P[p_mid_], *m = P[P.m()];
     Real *d_star = P[d_star_], *d = P[d_], *resid = P[resid_];
-    const auto sums = deterministic_sums<4>(n, [&](std::size_t i) {
+    const auto sums = global_sums<4>(P.comm(), n, [&](std::size_t i) {
       M::rates(grad, div, rho_mid, i, a_star, d_star);
       const std::array<double, 2> pw = M::powers(grad, div, u_mid, vol, p_mid, i);
       double r2 = 0, ua = 0;
@@ -228,12 +227,11 @@ class ImpIntegrator final : public Integrator<typename M::real_type, M::dim> {
     const bool all_finite = sums[3] == 0;
     ResidualStats r;
     r.power = dt * sums[2] / energy_scale_;
-    if (n == 0) return r;
-    // The residuals are scratch of this iteration: select in place.
-    const std::size_t rank = std::min(n - 1, std::size_t(std::ceil(0.95 * double(n))) - 1);
-    std::nth_element(resid, resid + long(rank), resid + n);
-    r.p95 = double(resid[rank]);
-    r.max = double(*std::max_element(resid + long(rank), resid + n));
+    // The residuals are scratch of this iteration: select in place (distributed: over all ranks).
+    const Quantile q = quantile_and_max(P.comm(), resid, n, 0.95);
+    if (q.empty) return r;
+    r.p95 = q.value;
+    r.max = q.max;
     // NaN never compares (the selection above may hide it), so it was counted explicitly.
     if (!all_finite) r.max = r.p95 = std::numeric_limits<double>::quiet_NaN();
     return r;

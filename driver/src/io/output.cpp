@@ -113,7 +113,22 @@ void remove_file(const fs::path& p) {
 std::string checkpoint_name(long step) { return fmt::format("checkpoint_{:06d}.impsph", step); }
 long checkpoint_step(const std::string& name) { return numbered(name, "checkpoint_", ".impsph"); }
 std::string snapshot_name(long step) { return fmt::format("particles_{:06d}.vtp", step); }
-long snapshot_step(const std::string& name) { return numbered(name, "particles_", ".vtp"); }
+long snapshot_step(const std::string& name) {
+  const long s = numbered(name, "particles_", ".vtp");
+  if (s >= 0) return s;
+  const long p = numbered(name, "particles_", ".pvtp");
+  if (p >= 0) return p;
+  // A piece of a parallel snapshot: particles_NNNNNN_rK.vtp
+  const auto at = name.rfind("_r");
+  const std::string ext = ".vtp";
+  if (at == std::string::npos || name.size() < ext.size() || name.compare(name.size() - ext.size(), ext.size(), ext) != 0)
+    return -1;
+  const std::string rank = name.substr(at + 2, name.size() - ext.size() - at - 2);
+  if (rank.empty() || rank.size() > 9 || rank.find_first_not_of("0123456789") != std::string::npos) return -1;
+  return numbered(name.substr(0, at) + ext, "particles_", ext);
+}
+std::string parallel_snapshot_name(long step) { return fmt::format("particles_{:06d}.pvtp", step); }
+std::string snapshot_piece_name(long step, int rank) { return fmt::format("particles_{:06d}_r{}.vtp", step, rank); }
 
 std::vector<fs::path> run_files(const fs::path& dir) {
   std::vector<fs::path> out;
@@ -375,6 +390,27 @@ std::string vtp_document(const VtkSnapshot& s) {
       little_endian() ? "LittleEndian" : "BigEndian", s.n, s.n, point_data, points, conn_off, offs_off);
   doc += app.data;
   doc += "\n  </AppendedData>\n</VTKFile>\n";
+  return doc;
+}
+
+std::string pvtp_document(const std::vector<std::string>& pieces, bool single_precision) {
+  const char* real = single_precision ? "Float32" : "Float64";
+  std::string doc = fmt::format(
+      "<?xml version=\"1.0\"?>\n"
+      "<VTKFile type=\"PPolyData\" version=\"1.0\" byte_order=\"{}\" header_type=\"UInt64\">\n"
+      "  <PPolyData GhostLevel=\"0\">\n"
+      "    <PPointData Scalars=\"density\" Vectors=\"velocity\">\n"
+      "      <PDataArray type=\"{}\" Name=\"velocity\" NumberOfComponents=\"3\"/>\n"
+      "      <PDataArray type=\"{}\" Name=\"density\" NumberOfComponents=\"1\"/>\n"
+      "      <PDataArray type=\"{}\" Name=\"pressure\" NumberOfComponents=\"1\"/>\n"
+      "      <PDataArray type=\"UInt32\" Name=\"id\" NumberOfComponents=\"1\"/>\n"
+      "    </PPointData>\n"
+      "    <PPoints>\n"
+      "      <PDataArray type=\"{}\" Name=\"Points\" NumberOfComponents=\"3\"/>\n"
+      "    </PPoints>\n",
+      little_endian() ? "LittleEndian" : "BigEndian", real, real, real, real);
+  for (const auto& p : pieces) doc += fmt::format("    <Piece Source=\"{}\"/>\n", p);
+  doc += "  </PPolyData>\n</VTKFile>\n";
   return doc;
 }
 

@@ -46,7 +46,10 @@ std::string checkpoint_name(long step);
 long checkpoint_step(const std::string& file_name);
 // The VTK snapshot of a step (in vtk/), and the step of a snapshot name (-1: not one).
 std::string snapshot_name(long step);
-long snapshot_step(const std::string& file_name);
+long snapshot_step(const std::string& file_name);  // also of a .pvtp and of its pieces
+// A distributed run's snapshot: one .pvtp per step, and one piece per rank beside it.
+std::string parallel_snapshot_name(long step);
+std::string snapshot_piece_name(long step, int rank);
 
 // The files a run leaves in dir (summary.json, the tables, particles.pvd, vtk/ snapshots,
 // checkpoints); nothing else the directory holds.
@@ -115,6 +118,9 @@ struct VtkSnapshot {
 
 // VTK XML PolyData (.vtp), raw appended binary, readable by ParaView.
 std::string vtp_document(const VtkSnapshot& s);
+
+// The parallel PolyData (.pvtp) over pieces (file names relative to it) written by vtp_document.
+std::string pvtp_document(const std::vector<std::string>& pieces, bool single_precision);
 
 // A ParaView time-series collection (.pvd) over the snapshots written so far.
 struct PvdEntry {

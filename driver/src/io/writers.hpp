@@ -7,10 +7,21 @@
 //   error.csv      one row per step (and step 0): errors against the scene's exact solution
 //   particles.pvd + vtk/particles_NNNNNN.vtp   snapshots (--vtk-every)
 //
+// Distributed: the files are rank 0's (the other ranks' tables are muted), except the snapshots,
+// one vtk/particles_NNNNNN.pvtp per step with a piece vtk/particles_NNNNNN_rK.vtp per rank.
+// A checkpoint holds the carried fields of all ranks, gathered on rank 0 (rank by rank, each in
+// its order), with the ranks' counts and the partition: a restart on as many ranks continues
+// with the same particles on the same ranks in the same order (byte for byte), on another
+// number of ranks from an even split (the first sort migrates them).
+//
 // Everything a restart must continue with is a Persistent part: the run loop's clock, ledger,
 // statistics and carried particle fields, and each writer's own state.
+#include <algorithm>
 #include <array>
+#include <fstream>
+#include <iterator>
 #include <cstdint>
+#include <cstring>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -19,6 +30,8 @@
 
 #include "io/checkpoint.hpp"
 #include "io/output.hpp"
+#include "parallel/collective.hpp"
+#include "parallel/distribution.hpp"
 #include "run/run_loop.hpp"
 #include "scenes/scene.hpp"
 
@@ -45,7 +58,11 @@ inline constexpr const char* error_header = "step,t,t_c0,u_l2,rho_l2";
 class Table : public Persistent {
  public:
   Table(std::string file, const char* header) : file_(std::move(file)), rows_(std::string(header) + "\n") {}
-  void add_row(const std::string& row) { rows_.add(row + "\n"); }
+  void add_row(const std::string& row) {
+    if (!muted_) rows_.add(row + "\n");
+  }
+  // Not this rank's file (distributed runs: rank 0 writes the tables).
+  void mute() { muted_ = true; }
   const std::string& file() const { return file_; }
   // A fresh run: the file in dir starts with what the table holds so far.
   void create(const fs::path& dir) { rows_.create(dir / file_); }
@@ -73,6 +90,7 @@ class Table : public Persistent {
   std::string file_;
   AppendedFile rows_;
   std::array<std::uint64_t, 2> saved_{};
+  bool muted_ = false;
 };
 
 template <class Real, int Dim>
@@ -134,7 +152,7 @@ std::array<double, 2> solution_errors(const Particles<Real, Dim>& P, const Model
                                       const ExactSolution& exact, double t) {
   const auto x = P[P.x()], u = P[P.u()];
   const Real *rho = P[P.rho()], *m = P[P.m()];
-  const auto s = deterministic_sums<3>(P.size(), [&](std::size_t i) {
+  const auto s = global_sums<3>(P.comm(), P.size(), [&](std::size_t i) {
     std::array<double, 3> xi{};
     for (int d = 0; d < Dim; ++d) xi[std::size_t(d)] = double(x[d][i]);
     const PointState e = exact.at(xi, t);
@@ -210,11 +228,24 @@ class VtkSeries final : public Persistent, public RunObserver<Real, Dim> {
       const std::size_t b = at + 6, e = text.find('"', b);
       const std::string rel = text.substr(b, e - b);
       if (snapshot_step(fs::path(rel).filename().string()) < 0) continue;
-      const fs::path from = source_dir / rel, to = dir_ / rel;
-      if (fs::exists(to, ec)) continue;
-      fs::create_hard_link(from, to, ec);
-      if (ec) fs::copy_file(from, to, ec);
-      if (ec) throw std::runtime_error(fmt::format("cannot copy {} to {}: {}", from.string(), to.string(), ec.message()));
+      std::vector<std::string> files{rel};
+      if (fs::path(rel).extension() == ".pvtp") {  // and its pieces, beside it
+        std::ifstream in(source_dir / rel, std::ios::binary);
+        const std::string doc((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+        const fs::path sub = fs::path(rel).parent_path();
+        for (std::size_t p = doc.find("Source=\""); p != std::string::npos; p = doc.find("Source=\"", p + 1)) {
+          const std::size_t pb = p + 8, pe = doc.find('"', pb);
+          files.push_back((sub / doc.substr(pb, pe - pb)).string());
+        }
+      }
+      for (const std::string& file : files) {
+        const fs::path from = source_dir / file, to = dir_ / file;
+        if (fs::exists(to, ec)) continue;
+        fs::create_hard_link(from, to, ec);
+        if (ec) fs::copy_file(from, to, ec);
+        if (ec)
+          throw std::runtime_error(fmt::format("cannot copy {} to {}: {}", from.string(), to.string(), ec.message()));
+      }
     }
   }
 
@@ -231,6 +262,26 @@ class VtkSeries final : public Persistent, public RunObserver<Real, Dim> {
   }
 
   void write(const RunLoop<Real, Dim>& loop) {
+    const Communicator& comm = loop.particles().comm();
+    if (comm.distributed()) {
+      // Each rank its piece; rank 0 the .pvtp over them, once every piece is there.
+      const long step = loop.clock.step;
+      collectively(comm, [&] {
+        write_file_atomic(dir_ / "vtk" / snapshot_piece_name(step, comm.rank()), vtp_document(snapshot(loop)));
+      });
+      collectively(comm, [&] {
+        if (!comm.root()) return;
+        std::vector<std::string> pieces;
+        for (int r = 0; r < comm.size(); ++r) pieces.push_back(snapshot_piece_name(step, r));
+        const std::string name = parallel_snapshot_name(step);
+        write_file_atomic(dir_ / "vtk" / name, pvtp_document(pieces, sizeof(Real) == 4));
+        pvd_.add(pvd_entry({loop.clock.t, "vtk/" + name}));
+        pvd_.commit();
+        pvd_.flush(false);
+      });
+      last_step_ = step;
+      return;
+    }
     const std::string name = snapshot_name(loop.clock.step);
     write_file_atomic(dir_ / "vtk" / name, vtp_document(snapshot(loop)));
     pvd_.add(pvd_entry({loop.clock.t, "vtk/" + name}));
@@ -254,13 +305,18 @@ class VtkSeries final : public Persistent, public RunObserver<Real, Dim> {
   }
 
  private:
-  // Positions and fields in the scene's original particle order.
+  // Positions and fields in the scene's original particle order (distributed: this rank's, by id).
   static VtkSnapshot snapshot(const RunLoop<Real, Dim>& loop) {
     const Particles<Real, Dim>& P = loop.particles();
     const std::size_t n = P.size();
     const auto x = P[P.x()], u = P[P.u()];
     const Real* rho = P[P.rho()];
-    const auto& id = P.ids();
+    std::vector<std::uint32_t> id = P.ids();
+    if (P.comm().distributed()) {  // the rank of each id among this rank's
+      std::vector<std::uint32_t> sorted(id);
+      std::sort(sorted.begin(), sorted.end());
+      for (auto& v : id) v = std::uint32_t(std::lower_bound(sorted.begin(), sorted.end(), v) - sorted.begin());
+    }
     VtkSnapshot v;
     v.n = n;
     v.single_precision = sizeof(Real) == 4;
@@ -277,7 +333,7 @@ class VtkSeries final : public Persistent, public RunObserver<Real, Dim> {
       }
       v.density[o] = double(rho[i]);
       v.pressure[o] = double(loop.model().pressure(rho[i]));
-      v.id[o] = std::uint32_t(o);
+      v.id[o] = P.ids()[i];
     }
     return v;
   }
@@ -309,6 +365,10 @@ class RunState final : public Persistent {
     const auto cc = loop_.control.state_counts();
     w.add_array("control.reals", cr.data(), cr.size());
     w.add_array("control.counts", cc.data(), cc.size());
+    if (P.comm().distributed()) {
+      save_distributed(w);
+      return;
+    }
     const std::uint64_t n = P.size();
     w.add_array("n", &n, 1);
     w.add_array("id", P.ids().data(), P.size());
@@ -320,7 +380,8 @@ class RunState final : public Persistent {
     Particles<Real, Dim>& P = loop_.particles();
     if (r.real_bytes() != sizeof(Real) || r.dim() != std::uint32_t(Dim)) r.fail("precision or dimension mismatch");
     const auto n = r.array<std::uint64_t>("n", 1)[0];
-    if (n != P.size()) r.fail("holds " + std::to_string(n) + " particles, the scene has " + std::to_string(P.size()));
+    const std::size_t scene_count = std::size_t(P.comm().sum((long long)P.size()));
+    if (n != scene_count) r.fail("holds " + std::to_string(n) + " particles, the scene has " + std::to_string(scene_count));
     const auto ledger = r.array<double>("ledger", 7);
     const auto counts = r.array<long>("counts", 6);
     loop_.clock.t = ledger[0];
@@ -341,21 +402,41 @@ class RunState final : public Persistent {
     const auto cr = r.array<double>("control.reals", 3);
     const auto cc = r.array<long>("control.counts", 3);
     loop_.control.set_state({cr[0], cr[1], cr[2]}, {cc[0], cc[1], cc[2]});
-    const auto id = r.array<std::uint32_t>("id", P.size());
-    std::vector<bool> seen(P.size(), false);
-    for (std::size_t i = 0; i < P.size(); ++i) {
-      if (id[i] >= P.size() || seen[id[i]]) r.fail("particle ids are not a permutation");
+    const auto id = r.array<std::uint32_t>("id", n);
+    std::vector<bool> seen(n, false);
+    for (std::size_t i = 0; i < n; ++i) {
+      if (id[i] >= n || seen[id[i]]) r.fail("particle ids are not a permutation");
       seen[id[i]] = true;
     }
-    std::copy(id.begin(), id.end(), P.ids().begin());
+    // This rank's share: all of them on one rank; distributed, the checkpointed run's own shares
+    // on as many ranks as it had (and its partition), else an even split.
+    std::size_t first = 0, count = n;
+    const Communicator& comm = P.comm();
+    if (comm.distributed()) {
+      const auto share = shares(r, n);
+      first = share[std::size_t(comm.rank())];
+      count = share[std::size_t(comm.rank()) + 1] - first;
+      for (auto& f : P.fields()) f.values.resize(count);
+      P.ids().resize(count);
+      P.reset_owned(count);
+      if (Distribution<Real, Dim>* D = P.distribution()) {
+        const bool same = r.has("decomposition.counts") &&
+                          r.blob("decomposition.counts").size() == std::size_t(comm.size()) * sizeof(std::uint64_t);
+        D->set_partition_state(same && r.has("decomposition.partition")
+                                   ? r.array<double>("decomposition.partition",
+                                                     r.blob("decomposition.partition").size() / sizeof(double))
+                                   : std::vector<double>{});
+      }
+    }
+    std::copy(id.begin() + long(first), id.begin() + long(first + count), P.ids().begin());
     for (auto& f : P.fields()) {
       if (f.keep != Keep::carried) continue;
-      const auto v = r.array<Real>("field." + f.name, P.size());
-      std::copy(v.begin(), v.end(), f.values.begin());
+      const auto v = r.array<Real>("field." + f.name, n);
+      std::copy(v.begin() + long(first), v.begin() + long(first + count), f.values.begin());
     }
     const auto& C = P;
     try {
-      check_physical<Real, Dim>(C[P.x()], C[P.u()], C[P.rho()], P.size(), "the saved state");
+      check_physical<Real, Dim>(C[P.x()], C[P.u()], C[P.rho()], P.size(), "the saved state", comm);
     } catch (const Diverged& e) {
       r.fail(e.what());
     }
@@ -363,6 +444,78 @@ class RunState final : public Persistent {
   }
 
  private:
+  // Every rank's ids and carried fields on rank 0, rank by rank; with the ranks' counts and the
+  // partition.
+  void save_distributed(CheckpointWriter& w) const {
+    const Particles<Real, Dim>& P = loop_.particles();
+    const Communicator& comm = P.comm();
+    std::string mine;
+    const auto put = [&mine](const void* p, std::size_t bytes) { mine.append(static_cast<const char*>(p), bytes); };
+    const std::uint64_t n = P.size();
+    put(&n, sizeof n);
+    put(P.ids().data(), n * sizeof(std::uint32_t));
+    for (const auto& f : P.fields())
+      if (f.keep == Keep::carried) put(f.values.data(), n * sizeof(Real));
+    const std::vector<std::string> parts = comm.gather(mine);
+    if (!comm.root()) return;
+    std::vector<std::uint64_t> counts;
+    std::uint64_t total = 0;
+    for (const auto& part : parts) {
+      std::uint64_t c = 0;
+      std::memcpy(&c, part.data(), sizeof c);
+      counts.push_back(c);
+      total += c;
+    }
+    const auto column = [&](std::size_t offset_of_first, std::size_t bytes_each) {
+      std::string col;
+      col.reserve(total * bytes_each);
+      std::size_t k = 0;
+      for (const auto& part : parts) {
+        const std::size_t c = counts[k++];
+        // Blocks in a part: n, ids, then the carried fields in order.
+        col.append(part.data() + sizeof(std::uint64_t) + offset_of_first * c, c * bytes_each);
+      }
+      return col;
+    };
+    w.add_array("n", &total, 1);
+    w.add("id", column(0, sizeof(std::uint32_t)).data(), total * sizeof(std::uint32_t));
+    std::size_t field = 0;
+    for (const auto& f : P.fields()) {
+      if (f.keep != Keep::carried) continue;
+      // The field's block starts after the ids (4 bytes each) and the fields before it.
+      const std::string col = [&] {
+        std::string c;
+        c.reserve(total * sizeof(Real));
+        std::size_t k = 0;
+        for (const auto& part : parts) {
+          const std::size_t cnt = counts[k++];
+          const std::size_t at = sizeof(std::uint64_t) + cnt * sizeof(std::uint32_t) + field * cnt * sizeof(Real);
+          c.append(part.data() + at, cnt * sizeof(Real));
+        }
+        return c;
+      }();
+      w.add("field." + f.name, col.data(), col.size());
+      ++field;
+    }
+    w.add_array("decomposition.counts", counts.data(), counts.size());
+    const std::vector<double> part = P.distribution() ? P.distribution()->partition_state() : std::vector<double>{};
+    w.add_array("decomposition.partition", part.data(), part.size());
+  }
+
+  // The first particle of every rank's share, and the end: [share[r], share[r + 1]).
+  std::vector<std::size_t> shares(const CheckpointReader& r, std::size_t n) const {
+    const int R = loop_.particles().comm().size();
+    std::vector<std::size_t> s(std::size_t(R) + 1, 0);
+    if (r.has("decomposition.counts") && r.blob("decomposition.counts").size() == std::size_t(R) * sizeof(std::uint64_t)) {
+      const auto c = r.array<std::uint64_t>("decomposition.counts", std::size_t(R));
+      for (int k = 0; k < R; ++k) s[std::size_t(k) + 1] = s[std::size_t(k)] + std::size_t(c[std::size_t(k)]);
+      if (s.back() != n) r.fail("the ranks' counts do not add up to the particles");
+      return s;
+    }
+    for (int k = 0; k <= R; ++k) s[std::size_t(k)] = std::size_t((unsigned long long)n * unsigned(k) / unsigned(R));
+    return s;
+  }
+
   RunLoop<Real, Dim>& loop_;
 };
 

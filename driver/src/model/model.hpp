@@ -16,6 +16,7 @@
 #include <string>
 
 #include "impsph/reduce.hpp"
+#include "parallel/communicator.hpp"
 #include "impsph/wendland.hpp"
 #include "model/eos.hpp"
 #include "particles/neighbourhood.hpp"
@@ -66,7 +67,12 @@ struct PressureModel {
   double sound_speed() const { return double(eos.c0); }
   double reference_density() const { return double(eos.rho0); }
 
-  // <grad p> and <div u> at positions x with weights vol = m / rho_eff: one fused sweep.
+  // <grad p> and <div u> at positions x with weights vol = m / rho_eff: one fused sweep (of the
+  // particles' fields: distributed, their ghosts are refreshed first).
+  void operators(Neighbourhood<Real, Dim>& nb, Particles<Real, Dim>& P, const VectorId<Dim>& x,
+                 const VectorId<Dim>& u, FieldId vol, FieldId p, const VectorId<Dim>& grad, FieldId div) const {
+    nb.sweep(kernel, P, x, u, vol, p, grad, div);
+  }
   void operators(Neighbourhood<Real, Dim>& nb, const std::array<const Real*, Dim>& x,
                  const std::array<const Real*, Dim>& u, const Real* vol, const Real* p,
                  const std::array<Real*, Dim>& grad, Real* div, std::size_t n) const {
@@ -93,10 +99,11 @@ struct PressureModel {
   Kernel kernel;
 };
 
-// Throws Diverged if any density is not positive or any position or velocity is not finite.
+// Throws Diverged if any density is not positive or any position or velocity is not finite; on
+// every rank when one has such a particle (comm), with that rank's message.
 template <class Real, int Dim>
 void check_physical(const std::array<const Real*, Dim>& x, const std::array<const Real*, Dim>& u, const Real* rho,
-                    std::size_t n, const std::string& where) {
+                    std::size_t n, const std::string& where, const Communicator& comm = serial_communicator()) {
   long long bad = -1;
 #pragma omp parallel for schedule(static) reduction(max : bad)
   for (std::size_t i = 0; i < n; ++i) {
@@ -104,11 +111,14 @@ void check_physical(const std::array<const Real*, Dim>& x, const std::array<cons
     for (int k = 0; k < Dim; ++k) ok = ok && std::isfinite(x[k][i]) && std::isfinite(u[k][i]);
     if (!ok) bad = std::max(bad, (long long)i);
   }
+  Failure f;
   if (bad >= 0) {
     const std::size_t i = std::size_t(bad);
-    throw Diverged(where + ": particle state no longer physical (density " + std::to_string(double(rho[i])) +
-                   (std::isfinite(x[0][i]) && std::isfinite(u[0][i]) ? "" : ", non-finite position or velocity") + ")");
+    f = {1, where + ": particle state no longer physical (density " + std::to_string(double(rho[i])) +
+                (std::isfinite(x[0][i]) && std::isfinite(u[0][i]) ? "" : ", non-finite position or velocity") + ")"};
   }
+  if (comm.distributed()) f = comm.agree(f);
+  if (f) throw Diverged(f.message);
 }
 
 // The model as the run loop and the output see it.
@@ -132,7 +142,7 @@ class ModelOf final : public Model<Real, Dim> {
     const auto u = P[P.u()];
     const Real* rho = P[P.rho()];
     const Real* m = P[P.m()];
-    const auto s = deterministic_sums<2>(P.size(), [&](std::size_t i) {
+    const auto s = global_sums<2>(P.comm(), P.size(), [&](std::size_t i) {
       double u2 = 0;
       for (int k = 0; k < Dim; ++k) u2 += double(u[k][i]) * double(u[k][i]);
       return std::array<double, 2>{0.5 * double(m[i]) * u2, double(m[i]) * m_.eos.specific_energy(double(rho[i]))};

@@ -18,6 +18,13 @@
 // periods that bring xs into the box are subtracted from every position field of that particle
 // (the state's x and every field registered as positions), not from xs alone. Every step starts
 // with a sort, so the state is wrapped once a step and is at most a step's motion out of the box.
+//
+// Distributed (the particles have a Distribution): whether to sort is decided by all ranks
+// together (any rank's particle beyond skin/2 sorts everywhere); a sort wraps the owned particles,
+// migrates them at the first sort of a step, rebuilds the halo (parallel/distribution.hpp) and
+// sorts owned particles and ghosts, each among themselves, in one cell list. Every sweep first
+// refreshes the ghost values of the fields it reads. Errors of the cell list on any rank are
+// raised on all (parallel/collective.hpp).
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -30,6 +37,8 @@
 
 #include "impsph/cell_list.hpp"
 #include "impsph/operators.hpp"
+#include "parallel/collective.hpp"
+#include "parallel/distribution.hpp"
 #include "particles/settings.hpp"
 #include "particles/particles.hpp"
 
@@ -64,6 +73,7 @@ class Neighbourhood {
 
   // Makes the cell list valid for the positions xs; returns true if it sorted.
   bool prepare(Particles<Real, Dim>& P, const VectorId<Dim>& xs) {
+    if (Distribution<Real, Dim>* D = P.distribution()) return prepare_distributed(P, xs, *D);
     const auto xp = const_positions(P, xs);
     const bool need = !sorted_ || step_started_ || rebuild_ == Rebuild::always || !cells_->still_valid(xp);
     step_started_ = false;
@@ -81,7 +91,36 @@ class Neighbourhood {
   std::size_t first_largest_cell() const { return first_largest_; }
   std::size_t largest_cell() const { return largest_; }
 
-  // <grad p> and <div u> of the fields at positions x (which prepare() has seen).
+  // <grad p> and <div u> of the fields at positions x (which prepare() has seen); distributed, the
+  // ghosts of x, u, vol and p are refreshed first.
+  template <class Kernel>
+  void sweep(const Kernel& kernel, Particles<Real, Dim>& P, const VectorId<Dim>& x, const VectorId<Dim>& u,
+             FieldId vol, FieldId p, const VectorId<Dim>& grad, FieldId div) {
+    if (Distribution<Real, Dim>* D = P.distribution()) {
+      std::vector<FieldId> in(x.begin(), x.end());
+      in.insert(in.end(), u.begin(), u.end());
+      in.push_back(vol);
+      in.push_back(p);
+      D->refresh(P, in);
+    }
+    const auto& C = P;
+    ParticleView<Real, Dim> view;
+    view.n_owned = P.size();
+    view.n_total = P.n_total();
+    RateView<Real, Dim> out;
+    for (int d = 0; d < Dim; ++d) {
+      view.x[d] = const_cast<Real*>(C[x[d]]);
+      view.u[d] = const_cast<Real*>(C[u[d]]);
+      out.grad[d] = P[grad[d]];
+    }
+    view.vol = const_cast<Real*>(C[vol]);
+    view.p = const_cast<Real*>(C[p]);
+    out.div = P[div];
+    if (view.n_owned > 0) grad_div(SimdPath{}, *cells_, kernel, view, out, InputCheck::structure);
+    ++sweeps_;
+  }
+
+  // The same on arrays of n particles (one rank, no ghosts).
   template <class Kernel>
   void sweep(const Kernel& kernel, const std::array<const Real*, Dim>& x, const std::array<const Real*, Dim>& u,
              const Real* vol, const Real* p, const std::array<Real*, Dim>& grad, Real* div, std::size_t n) {
@@ -107,6 +146,26 @@ class Neighbourhood {
  private:
   static std::array<const Real*, Dim> const_positions(const Particles<Real, Dim>& P, const VectorId<Dim>& xs) {
     return P[xs];
+  }
+
+  bool prepare_distributed(Particles<Real, Dim>& P, const VectorId<Dim>& xs, Distribution<Real, Dim>& D) {
+    const Communicator& comm = P.comm();
+    const bool start = step_started_ || !sorted_;
+    bool need = start || rebuild_ == Rebuild::always || !cells_->still_valid(const_positions(P, xs));
+    need = comm.any(need);
+    step_started_ = false;
+    if (!need) return false;
+    wrap(P, xs);
+    if (start) D.migrate(P, xs);
+    D.build_halo(P, xs, double(options_.radius) + double(options_.skin));
+    const std::vector<std::size_t>* perm = nullptr;
+    collectively(comm, [&] { perm = &cells_->build(const_positions(P, xs), P.size(), P.n_total()); });
+    P.apply(*perm);
+    D.reordered(*perm, P.size());
+    sorted_ = true;
+    ++sorts_;
+    collectively(comm, [&] { check_clumping(); });
+    return true;
   }
 
   void check_clumping() {
@@ -177,17 +236,18 @@ class Neighbourhood {
 };
 
 // Particles with no other particle within radius (the kernel's support): they would never
-// interact. Returns how many, and the first (in the given order) in *first.
+// interact. Returns how many, and the first (in the given order) in *first. With ghosts
+// (n_total > n: [n, n_total) are other ranks' particles) only the n owned ones are counted.
 template <class Real, int Dim>
-std::size_t count_isolated(const std::array<const Real*, Dim>& x, std::size_t n, const CellListOptions<Real, Dim>& options,
-                           std::size_t* first = nullptr) {
+std::size_t count_isolated(const std::array<const Real*, Dim>& x, std::size_t n, std::size_t n_total,
+                           const CellListOptions<Real, Dim>& options, std::size_t* first = nullptr) {
   if (n == 0) return 0;
   CellList<Real, Dim> cells(options);
-  const std::vector<std::size_t> perm = cells.build(x, n, n);
+  const std::vector<std::size_t> perm = cells.build(x, n, n_total);
   std::array<std::vector<Real>, Dim> xs;
   for (int d = 0; d < Dim; ++d) {
-    xs[d].resize(n);
-    for (std::size_t i = 0; i < n; ++i) xs[d][i] = x[d][perm[i]];
+    xs[d].resize(n_total);
+    for (std::size_t i = 0; i < n_total; ++i) xs[d][i] = x[d][perm[i]];
   }
   const double r2max = double(options.radius) * double(options.radius);
   std::vector<char> alone(n, 1);
@@ -218,6 +278,12 @@ std::size_t count_isolated(const std::array<const Real*, Dim>& x, std::size_t n,
     }
   if (first) *first = first_original;
   return count;
+}
+
+template <class Real, int Dim>
+std::size_t count_isolated(const std::array<const Real*, Dim>& x, std::size_t n, const CellListOptions<Real, Dim>& options,
+                           std::size_t* first = nullptr) {
+  return count_isolated<Real, Dim>(x, n, n, options, first);
 }
 
 }  // namespace impsph

@@ -9,9 +9,17 @@
 // checkpoint saves exactly those (by name), so nothing is listed twice. Vector fields registered
 // as positions (the state's x, a mid-point or stage copy) are the ones a periodic wrap shifts
 // together (Neighbourhood::prepare).
+//
+// Distributed runs (parallel/distribution.hpp): a rank holds its owned particles, [0, size()),
+// and while a halo exists ghosts after them, [size(), n_total()). Only the fields a sweep reads
+// have ghost entries (with_ghosts(): the neighbourhood marks and fills them); every other field
+// has exactly size() values, so a solver's arrays never move when the halo changes. A field with
+// ghost entries may move at a sort (its ghost part is resized): nobody keeps pointers into it
+// across calls. Migration replaces the owned set at the first sort of a step (reset_owned()).
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <new>
 #include <stdexcept>
 #include <string>
@@ -19,8 +27,12 @@
 #include <vector>
 
 #include "impsph/aligned.hpp"
+#include "parallel/communicator.hpp"
 
 namespace impsph {
+
+template <class Real, int Dim>
+class Distribution;
 
 // An allocation that failed, named: what needed the memory and how much (a std::bad_alloc).
 class OutOfMemory : public std::bad_alloc {
@@ -52,6 +64,8 @@ class FieldStore {
   virtual FieldId add(const std::string& name, Keep keep) = 0;
   virtual Real* data(FieldId f) = 0;
   virtual std::size_t size() const = 0;
+  // The ranks the particles are spread over: the solvers' sums go through it.
+  virtual const Communicator& comm() const { return serial_communicator(); }
 };
 
 template <class Real, int Dim>
@@ -61,6 +75,7 @@ class Particles final : public FieldStore<Real> {
     std::string name;
     Keep keep;
     AlignedVector<Real> values;
+    bool ghosted = false;  // has ghost entries: values.size() == n_total()
   };
 
   explicit Particles(std::size_t n = 0) : n_(n), id_(n) {
@@ -71,7 +86,40 @@ class Particles final : public FieldStore<Real> {
     for (std::size_t i = 0; i < n; ++i) id_[i] = std::uint32_t(i);
   }
 
+  // The owned particles (all of them on one rank).
   std::size_t size() const override { return n_; }
+  // Owned and ghosts.
+  std::size_t n_total() const { return n_ + n_ghost_; }
+  std::size_t n_ghost() const { return n_ghost_; }
+
+  const Communicator& comm() const override { return *comm_; }
+  void set_comm(const Communicator& c) { comm_ = &c; }
+  // How the particles are spread over the ranks (null on one rank).
+  Distribution<Real, Dim>* distribution() const { return dist_.get(); }
+  void set_distribution(std::shared_ptr<Distribution<Real, Dim>> d) { dist_ = std::move(d); }
+
+  // The field with ghost entries from now on: sized n_total() (the ghost values are what the
+  // halo last put there, or zero).
+  Real* with_ghosts(FieldId f) {
+    Field& fd = fields_[std::size_t(f.index)];
+    fd.ghosted = true;
+    if (fd.values.size() != n_total()) fd.values.resize(n_total(), Real(0));
+    return fd.values.data();
+  }
+  // The halo holds g ghosts: every field with ghost entries is resized.
+  void set_ghosts(std::size_t g) {
+    n_ghost_ = g;
+    for (Field& f : fields_)
+      if (f.ghosted) f.values.resize(n_total(), Real(0));
+  }
+  // Migration left n owned particles in every field (each resized to n by the caller) and ids.
+  void reset_owned(std::size_t n) {
+    for (const Field& f : fields_)
+      if (f.values.size() != n) throw std::logic_error("particle field '" + f.name + "' not migrated");
+    if (id_.size() != n) throw std::logic_error("particle ids not migrated");
+    n_ = n;
+    n_ghost_ = 0;
+  }
 
   FieldId add(const std::string& name, Keep keep) override {
     for (const Field& f : fields_)
@@ -125,12 +173,13 @@ class Particles final : public FieldStore<Real> {
 
   // Reorders every field and the ids: new[i] = old[perm[i]]. In place: a field's storage never
   // moves once registered, so arrays looked up before a re-sort (e.g. by a solver in the middle
-  // of an update) stay valid and see the new order.
+  // of an update) stay valid and see the new order. With ghosts, perm covers n_total() (owned
+  // among themselves first): fields without ghost entries take its owned part.
   void apply(const std::vector<std::size_t>& perm) {
-    if (perm.size() != n_) throw std::logic_error("a permutation of the wrong length");
-    tmp_.resize(n_);
-    const long long n = (long long)n_;
+    if (perm.size() != n_total()) throw std::logic_error("a permutation of the wrong length");
+    tmp_.resize(n_total());
     for (Field& f : fields_) {
+      const long long n = (long long)f.values.size();
       Real* v = f.values.data();
       Real* t = tmp_.data();
 #pragma omp parallel for schedule(static)
@@ -138,6 +187,7 @@ class Particles final : public FieldStore<Real> {
 #pragma omp parallel for schedule(static)
       for (long long i = 0; i < n; ++i) v[i] = t[i];
     }
+    const long long n = (long long)n_;
     std::vector<std::uint32_t> ids(n_);
 #pragma omp parallel for schedule(static)
     for (long long i = 0; i < n; ++i) ids[std::size_t(i)] = id_[perm[std::size_t(i)]];
@@ -146,19 +196,26 @@ class Particles final : public FieldStore<Real> {
 
   // The carried fields and the ids (the order included): what a step that is rolled back must
   // find again. Scratch fields are rebuilt by every step and are not kept.
+  // Distributed, the owned set itself (a migration may have changed it): the ghosts are dropped.
   struct Snapshot {
     std::vector<AlignedVector<Real>> carried;
     std::vector<std::uint32_t> ids;
+    std::size_t n = 0;
   };
   void save(Snapshot& s) const {
     s.carried.resize(fields_.size());
     for (std::size_t k = 0; k < fields_.size(); ++k)
-      if (fields_[k].keep == Keep::carried) s.carried[k] = fields_[k].values;
+      if (fields_[k].keep == Keep::carried) s.carried[k].assign(fields_[k].values.begin(), fields_[k].values.begin() + long(n_));
     s.ids = id_;
+    s.n = n_;
   }
   void restore(const Snapshot& s) {
-    for (std::size_t k = 0; k < fields_.size(); ++k)
+    n_ = s.n;
+    n_ghost_ = 0;
+    for (std::size_t k = 0; k < fields_.size(); ++k) {
       if (fields_[k].keep == Keep::carried) fields_[k].values = s.carried[k];
+      fields_[k].values.resize(n_);
+    }
     id_ = s.ids;
   }
 
@@ -166,7 +223,9 @@ class Particles final : public FieldStore<Real> {
   std::vector<Field>& fields() { return fields_; }
 
  private:
-  std::size_t n_;
+  std::size_t n_, n_ghost_ = 0;
+  const Communicator* comm_ = &serial_communicator();
+  std::shared_ptr<Distribution<Real, Dim>> dist_;
   std::vector<Field> fields_;
   std::vector<std::uint32_t> id_;
   std::vector<VectorId<Dim>> positions_;

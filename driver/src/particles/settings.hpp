@@ -1,6 +1,7 @@
 #pragma once
 // The neighbour search's options, and the domain it searches in.
 #include <array>
+#include <cmath>
 
 #include "impsph/cell_list.hpp"
 #include "options/options.hpp"
@@ -21,6 +22,7 @@ struct NeighbourSettings {
   double skin = 0.25;  // in units of h
   int cells_per_radius = 1;
   Rebuild rebuild = Rebuild::automatic;
+  double rebalance_threshold = 0.1;  // distributed runs: see parallel/distribution.hpp
   Domain domain;  // no row: set by the assembly
 };
 
@@ -34,6 +36,11 @@ inline const options::Table<NeighbourSettings>& neighbour_options() {
                     .require<long long>([](long long v) { return v >= 1 && v <= 4; }, "be in [1, 4]"));
     t.push_back(options::choice("rebuild", &S::rebuild, {{"auto", Rebuild::automatic}, {"always", Rebuild::always}},
                                 "re-sort only when particles moved beyond the skin, or before every sweep"));
+    t.push_back(options::number("rebalance-threshold", &S::rebalance_threshold,
+                                "under mpirun: re-partition at a step's first sort when the largest rank would hold more "
+                                "than this fraction above the mean")
+                    .require<double>([](double v) { return std::isfinite(v) && v >= 0; }, "be a finite number >= 0")
+                    .restartable());
     return t;
   }();
   return rows;

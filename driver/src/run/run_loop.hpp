@@ -18,6 +18,7 @@
 #include "impsph/reduce.hpp"
 #include "integrators/integrator.hpp"
 #include "model/model.hpp"
+#include "parallel/collective.hpp"
 #include "particles/particles.hpp"
 #include "run/settings.hpp"
 
@@ -161,7 +162,7 @@ class RunLoop {
     ledger.now = e0;
     const auto u = std::as_const(P)[P.u()];
     const Real* m = std::as_const(P)[P.m()];
-    ledger.momentum_scale = deterministic_sum(P.size(), [&](std::size_t i) {
+    ledger.momentum_scale = global_sum(P.comm(), P.size(), [&](std::size_t i) {
       double u2 = 0;
       for (int d = 0; d < Dim; ++d) u2 += double(u[d][i]) * double(u[d][i]);
       return double(m[i]) * std::sqrt(u2);
@@ -221,7 +222,7 @@ class RunLoop {
   double momentum() const {
     const auto u = std::as_const(P_)[P_.u()];
     const Real* m = std::as_const(P_)[P_.m()];
-    const auto p = deterministic_sums<Dim>(P_.size(), [&](std::size_t i) {
+    const auto p = global_sums<Dim>(P_.comm(), P_.size(), [&](std::size_t i) {
       std::array<double, Dim> r;
       for (int d = 0; d < Dim; ++d) r[std::size_t(d)] = double(m[i]) * double(u[d][i]);
       return r;
@@ -256,7 +257,10 @@ class RunLoop {
     ledger.max_state_vs_int =
         std::max(ledger.max_state_vs_int, std::fabs(ledger.now.total() - ledger.integrated()) / ledger.energy_scale());
     ledger.max_momentum = std::max(ledger.max_momentum, momentum());
-    for (auto* o : observers_) o->on_step(*this, rep, dt);
+    // The files are rank 0's: an observer's failure there is raised on every rank.
+    collectively(P_.comm(), [&] {
+      for (auto* o : observers_) o->on_step(*this, rep, dt);
+    });
   }
 
   StepReport attempt(double dt) {
@@ -270,7 +274,7 @@ class RunLoop {
     }
     try {
       const auto& C = P_;
-      check_physical<Real, Dim>(C[P_.x()], C[P_.u()], C[P_.rho()], P_.size(), "end of step");
+      check_physical<Real, Dim>(C[P_.x()], C[P_.u()], C[P_.rho()], P_.size(), "end of step", P_.comm());
     } catch (const Diverged& e) {
       if (rep.converged) throw;
       throw Diverged(fmt::format("{} after a fixed point that did not converge (residual {:.3g} after {} iterations)",

@@ -111,7 +111,7 @@ class Anderson final : public FixedPointSolver<Real> {
     // Gram column of the new difference and the right-hand side dF^T f, with |f|^2: one pass.
     const std::vector<int> cols = columns();
     const int nc = int(cols.size());
-    std::vector<double> dots = multi_dot(n, nc, push, slot, cols);
+    std::vector<double> dots = summed(store_.comm(), multi_dot(n, nc, push, slot, cols));
     const double fnorm = std::sqrt(dots.back());
     if (push)
       for (int j = 0; j < nc; ++j) gram_(cols[std::size_t(j)], slot) = gram_(slot, cols[std::size_t(j)]) = dots[std::size_t(j)];

@@ -158,7 +158,7 @@ class NewtonKrylov final : public FixedPointSolver<Real> {
           }
         },
         [](double& total, double s) { total += s; });
-    return std::sqrt(s);
+    return std::sqrt(summed(store_.comm(), s));
   }
 
   // z = z0 + lambda delta (delta unweighted).
@@ -206,7 +206,7 @@ class NewtonKrylov final : public FixedPointSolver<Real> {
   // |v|, then v /= |v|.
   double normalise(const Fields& v, std::size_t n) const {
     const auto p = ptrs(v);
-    const double nv = std::sqrt(block_ops::dots<Real>({p}, p, n)[0]);
+    const double nv = std::sqrt(summed(store_.comm(), block_ops::dots<Real>({p}, p, n))[0]);
     if (nv > 0) scale(v, 1.0 / nv, n);
     return nv;
   }
@@ -244,7 +244,7 @@ class NewtonKrylov final : public FixedPointSolver<Real> {
       double s = 0;
       for (int c = 0; c < k_; ++c) {
         const std::vector<Real*> one{zp[std::size_t(c)]};
-        s += w[std::size_t(c)] * w[std::size_t(c)] * block_ops::dots<Real>({one}, one, n)[0];
+        s += w[std::size_t(c)] * w[std::size_t(c)] * summed(store_.comm(), block_ops::dots<Real>({one}, one, n))[0];
       }
       return std::sqrt(s);
     }();
@@ -276,7 +276,7 @@ class NewtonKrylov final : public FixedPointSolver<Real> {
         std::vector<std::vector<Real*>> prev;
         for (int i = 0; i <= j; ++i) prev.push_back(ptrs(basis_[std::size_t(i)]));
         for (int pass = 0; pass < 2; ++pass) {
-          const std::vector<double> h = block_ops::dots<Real>(prev, ptrs(next), n);
+          const std::vector<double> h = summed(store_.comm(), block_ops::dots<Real>(prev, ptrs(next), n));
           subtract(next, h, n);
           for (int i = 0; i <= j; ++i) H[std::size_t(i)][std::size_t(j)] += h[std::size_t(i)];
         }

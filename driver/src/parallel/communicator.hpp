@@ -1,0 +1,123 @@
+#pragma once
+// The ranks a run is spread over, as the driver sees them: every sum, maximum and selection the
+// driver forms over particles goes through a Communicator, and so does the agreement on errors.
+//
+// Sums: each rank forms its chunked local sums as before (impsph/reduce.hpp), then the ranks'
+// partials are gathered and added in rank order, identically on every rank (never MPI_SUM, whose
+// order is the library's). The serial communicator (one process, or a build without MPI) does
+// nothing to them: a run on one rank is the code path it always was, bit for bit.
+//
+// world() is the process's communicator: MPI's world when the build has MPI and the process was
+// started by an MPI launcher (mpirun), the serial one otherwise.
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstddef>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "impsph/reduce.hpp"
+
+namespace impsph {
+
+// An error raised on some ranks, to be raised on all: kind 0 is none.
+struct Failure {
+  int kind = 0;
+  std::string message;
+  explicit operator bool() const { return kind != 0; }
+};
+
+class Communicator {
+ public:
+  virtual ~Communicator() = default;
+  virtual int rank() const { return 0; }
+  virtual int size() const { return 1; }
+  bool root() const { return rank() == 0; }
+  bool distributed() const { return size() > 1; }
+
+  // v[0..k) summed over the ranks in rank order, on every rank.
+  virtual void sum(double* /*v*/, std::size_t /*k*/) const {}
+  virtual long long sum(long long v) const { return v; }
+  virtual double max(double v) const { return v; }
+  virtual bool any(bool v) const { return v; }
+  // The failure of the lowest rank that has one (none if no rank has), on every rank.
+  virtual Failure agree(const Failure& f) const { return f; }
+  // The k-th smallest (0-based) of the values of all ranks together, exactly.
+  virtual float select(const float* v, std::size_t n, unsigned long long k) const { return kth(v, n, k); }
+  virtual double select(const double* v, std::size_t n, unsigned long long k) const { return kth(v, n, k); }
+  // Every rank's bytes, on rank 0 in rank order (elsewhere: empty).
+  virtual std::vector<std::string> gather(const std::string& mine) const { return {mine}; }
+  // Rank 0's bytes, split: part r goes to rank r (parts has size() entries on rank 0).
+  virtual std::string scatter(const std::vector<std::string>& parts) const { return parts.empty() ? "" : parts[0]; }
+
+ private:
+  template <class Real>
+  static Real kth(const Real* v, std::size_t n, unsigned long long k) {
+    std::vector<Real> c(v, v + n);
+    std::nth_element(c.begin(), c.begin() + long(k), c.end());
+    return c[std::size_t(k)];
+  }
+};
+
+const Communicator& serial_communicator();
+const Communicator& world();
+
+// Called first and last in main(): MPI is started when the build has it and an MPI launcher
+// started the process (or IMPSPH_MPI_INIT=1), and ended again.
+void start_parallel(int& argc, char**& argv);
+void end_parallel();
+// The MPI library the build uses, its first line (empty in a build without MPI).
+std::string mpi_library();
+// Ends every rank of the job at once (MPI_Abort), or this process without MPI.
+[[noreturn]] void abort_all(int code);
+
+// K sums over the n local particles, then over the ranks.
+template <std::size_t K, class Term>
+std::array<double, K> global_sums(const Communicator& c, std::size_t n, const Term& term) {
+  std::array<double, K> s = deterministic_sums<K>(n, term);
+  c.sum(s.data(), K);
+  return s;
+}
+template <class Term>
+double global_sum(const Communicator& c, std::size_t n, const Term& term) {
+  double s = deterministic_sum(n, term);
+  c.sum(&s, 1);
+  return s;
+}
+// Partials (this rank's) summed over the ranks.
+inline std::vector<double> summed(const Communicator& c, std::vector<double> v) {
+  c.sum(v.data(), v.size());
+  return v;
+}
+inline double summed(const Communicator& c, double v) {
+  c.sum(&v, 1);
+  return v;
+}
+
+// The q-quantile (the value of rank ceil(q n) - 1 of the n values of all ranks, in increasing
+// order) and the largest value. Serial: a selection in place (the values are reordered).
+struct Quantile {
+  bool empty = true;
+  double value = 0, max = 0;
+};
+template <class Real>
+Quantile quantile_and_max(const Communicator& c, Real* v, std::size_t n, double q) {
+  Quantile r;
+  const std::size_t total = c.distributed() ? std::size_t(c.sum((long long)n)) : n;
+  if (total == 0) return r;
+  r.empty = false;
+  const std::size_t rank = std::min(total - 1, std::size_t(std::ceil(q * double(total))) - 1);
+  if (!c.distributed()) {
+    std::nth_element(v, v + long(rank), v + n);
+    r.value = double(v[rank]);
+    r.max = double(*std::max_element(v + long(rank), v + n));
+    return r;
+  }
+  r.value = double(c.select(v, n, rank));
+  const double local = n ? double(*std::max_element(v, v + n)) : -std::numeric_limits<double>::infinity();
+  r.max = c.max(local);
+  return r;
+}
+
+}  // namespace impsph
