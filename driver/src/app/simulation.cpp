@@ -19,6 +19,7 @@
 #include "app/exit_codes.hpp"
 #include "impsph/operators.hpp"
 #include "io/writers.hpp"
+#include "parallel/collective.hpp"
 
 namespace impsph {
 
@@ -58,6 +59,11 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
 
 // A run of the command line: the assembly, its writers, checkpoints, progress and the summary.
 //
+// Distributed (under mpirun): every rank runs the same steps on its particles; the files, the
+// lock, the summary and the messages are rank 0's (the other ranks' tables are muted), the VTK
+// snapshots have a piece per rank, a checkpoint gathers every rank's particles. A stop request
+// on any rank stops all at the same iteration; a failure of one rank's files is raised on all.
+//
 // Status in summary.json: "running" from before the first step, then the run's end: "ok" (it did
 // what was asked), "diverged" (exit 3), "interrupted" (130), "failed" (1, or 2 for input found
 // bad only once the directory was the run's). A run killed without a chance to write (kill -9)
@@ -79,6 +85,8 @@ class Simulation final : public RunObserver<Real, Dim>, public Persistent {
         warnings_(std::move(warnings)),
         warnings_shown_(warnings_.size()) {
     RunLoop<Real, Dim>& loop = *run_.loop;
+    if (!comm().root())
+      for (Table* t : std::initializer_list<Table*>{&energy_, &solver_, &residuals_, &errors_}) t->mute();
     for (RunObserver<Real, Dim>* o :
          std::initializer_list<RunObserver<Real, Dim>*>{&energy_, &solver_, &residuals_, &errors_, &vtk_, this})
       loop.observe(o);
@@ -99,16 +107,17 @@ class Simulation final : public RunObserver<Real, Dim>, public Persistent {
 
   int run() {
     const SignalHandlers handlers;
-    claim_output();  // throws before the directory is the run's: nothing of another run is touched
+    // Throws before the directory is the run's: nothing of another run is touched.
+    collectively(comm(), [&] { claim_output(); });
     try {
       start_files();
       loop_until_done();
     } catch (const std::invalid_argument& e) {
-      fail(exit_code::bad_input, e.what());
+      fail_or_abort(exit_code::bad_input, e);
     } catch (const std::bad_alloc& e) {
-      fail(exit_code::failure, std::string(e.what()) == "std::bad_alloc" ? "out of memory" : e.what());
+      fail_or_abort(exit_code::failure, e, std::string(e.what()) == "std::bad_alloc" ? "out of memory" : e.what());
     } catch (const std::exception& e) {
-      fail(exit_code::failure, e.what());
+      fail_or_abort(exit_code::failure, e);
     }
     finish();
     return code_;
@@ -116,7 +125,7 @@ class Simulation final : public RunObserver<Real, Dim>, public Persistent {
 
   // After every fixed-point iteration: a stop request ends the step here (it is rolled back).
   void on_iteration(long step, int iteration, double) override {
-    if (stop_requested)
+    if (stop_agreed())
       throw Interrupted(fmt::format("interrupted in iteration {} of step {}", iteration, step));
   }
 
@@ -129,7 +138,8 @@ class Simulation final : public RunObserver<Real, Dim>, public Persistent {
       last_save_ = std::chrono::steady_clock::now();
       save_summary();
     }
-    if (!stop_requested && seconds_since(last_save_) >= cfg_.output.progress_interval) {
+    // Rank 0's files only: the other ranks need not agree on the time.
+    if (comm().root() && !stop_requested && seconds_since(last_save_) >= cfg_.output.progress_interval) {
       last_save_ = std::chrono::steady_clock::now();
       flush_files(false);
       save_summary(false);  // progress: no fsync (a crash still finds a whole file)
@@ -145,6 +155,21 @@ class Simulation final : public RunObserver<Real, Dim>, public Persistent {
   void restore(const CheckpointReader& r) override { wall_before_ = r.array<double>("wall_s", 1)[0]; }
 
  private:
+  const Communicator& comm() const { return run_.particles.comm(); }
+  // A stop requested on any rank (distributed: every rank asks at the same points).
+  bool stop_agreed() const { return comm().distributed() ? comm().any(stop_requested) : bool(stop_requested); }
+
+  // An error of this rank alone, distributed, cannot wait for the others (they may be in a
+  // collective): it ends the whole job. Agreed errors and a single rank end the run normally.
+  void fail_or_abort(int code, const std::exception& e, const std::string& what = "") {
+    const std::string message = what.empty() ? e.what() : what;
+    if (comm().distributed() && !is_agreed(e)) {
+      std::fprintf(stderr, "impsph: rank %d: %s\n", comm().rank(), message.c_str());
+      abort_all(code);
+    }
+    fail(code, message);
+  }
+
   std::vector<Persistent*> parts() { return {&state_, &energy_, &solver_, &residuals_, &errors_, &vtk_, this}; }
   std::vector<Table*> tables() {
     std::vector<Table*> t{&energy_, &solver_};
@@ -163,7 +188,7 @@ class Simulation final : public RunObserver<Real, Dim>, public Persistent {
           "the scene's sound speed c0 = {:.6g} (--mach {}) gives a pressure scale rho0 c0^2 = {:.6g} and an energy E0 = "
           "{:.6g} that {} cannot hold",
           sc.c0, cfg_.scene.mach, scale, run_.loop->ledger.E0, sizeof(Real) == 4 ? "float" : "double"));
-    const Particles<Real, Dim>& P = run_.particles;
+    Particles<Real, Dim>& P = run_.particles;
     CellListOptions<Real, Dim> opt;
     opt.radius = WendlandC2<Real, Dim>(Real(sc.h)).support;
     for (int d = 0; d < Dim; ++d) {
@@ -171,13 +196,25 @@ class Simulation final : public RunObserver<Real, Dim>, public Persistent {
       opt.lo[d] = Real(sc.domain.lo[std::size_t(d)]);
       opt.hi[d] = Real(sc.domain.hi[std::size_t(d)]);
     }
-    std::size_t first = 0;
-    const std::size_t alone = count_isolated<Real, Dim>(P[P.x()], P.size(), opt, &first);
+    std::size_t first = 0, alone = 0, total = P.size();
+    if (Distribution<Real, Dim>* D = P.distribution()) {
+      // Each rank its domain's particles, with the ghosts around them (the first sort redoes this).
+      D->migrate(P, P.x());
+      D->build_halo(P, P.x(), double(opt.radius));
+      const auto& C = P;
+      alone = count_isolated<Real, Dim>(C[P.x()], P.size(), P.n_total(), opt, &first);
+      const double first_id = alone > 0 ? double(P.ids()[first]) : std::numeric_limits<double>::infinity();
+      first = std::size_t(-comm().max(-first_id));
+      alone = std::size_t(comm().sum((long long)alone));
+      total = std::size_t(comm().sum((long long)total));
+    } else {
+      alone = count_isolated<Real, Dim>(std::as_const(P)[P.x()], P.size(), opt, &first);
+    }
     if (alone > 0)
       throw std::invalid_argument(fmt::format(
           "{} of {} particles (the first: particle {}) have no neighbour within the kernel's support {:.6g} = {:.3g} h "
           "(h/dx = {}): they would never interact; raise --hdx",
-          alone, P.size(), first, double(opt.radius), double(opt.radius) / sc.h, cfg_.scene.hdx));
+          alone, total, first, double(opt.radius), double(opt.radius) / sc.h, cfg_.scene.hdx));
   }
 
   // The number of steps the settings imply must fit --max-steps, the step must be a usable
@@ -206,10 +243,11 @@ class Simulation final : public RunObserver<Real, Dim>, public Persistent {
   // Makes the output directory the run's: created, locked, no other run's files in it (unless
   // --overwrite), no temporaries of a killed run, and, for a restart, the tables it continues.
   void claim_output() {
-    prepare_output_dir(out_);
-    lock_ = std::make_unique<DirectoryLock>(out_);
     std::error_code ec;
     own_dir_ = restarted_ && fs::equivalent(out_, source_dir_, ec);
+    if (!comm().root()) return;
+    prepare_output_dir(out_);
+    lock_ = std::make_unique<DirectoryLock>(out_);
     if (restarted_) {  // the tables to continue must be there before anything is changed
       for (Table* t : tables()) t->verify_resumable(source_dir_);
       vtk_.verify_resumable(source_dir_);
@@ -232,14 +270,17 @@ class Simulation final : public RunObserver<Real, Dim>, public Persistent {
   }
 
   void start_files() {
-    save_summary();  // "running"
-    if (restarted_) {
-      for (Table* t : tables()) t->resume(out_, source_dir_);
-      vtk_.resume(source_dir_);
-    } else {
-      for (Table* t : tables()) t->create(out_);
-      vtk_.create();
-    }
+    collectively(comm(), [&] {
+      if (!comm().root()) return;
+      save_summary();  // "running"
+      if (restarted_) {
+        for (Table* t : tables()) t->resume(out_, source_dir_);
+        vtk_.resume(source_dir_);
+      } else {
+        for (Table* t : tables()) t->create(out_);
+        vtk_.create();
+      }
+    });
     RunLoop<Real, Dim>& loop = *run_.loop;
     if (vtk_.enabled() && vtk_.empty()) vtk_.write(loop);
   }
@@ -273,7 +314,7 @@ class Simulation final : public RunObserver<Real, Dim>, public Persistent {
         message_ = fmt::format("{}: rolled back to step {}, the last completed one", e.what(), loop.clock.step);
         return;
       }
-      if (stop_requested) {
+      if (stop_agreed()) {
         status_ = "interrupted";
         code_ = exit_code::interrupted;
         message_ = fmt::format("interrupted after step {}", loop.clock.step);
@@ -314,22 +355,28 @@ class Simulation final : public RunObserver<Real, Dim>, public Persistent {
   }
 
   void flush_files(bool sync) {
+    if (!comm().root()) return;
     for (Table* t : tables()) t->flush(sync);
     vtk_.flush(sync);
   }
 
+  // Distributed: every rank's particles go to rank 0 (RunState), which writes the file.
   void write_checkpoint() {
-    flush_files(true);  // the checkpoint records the tables' lengths: they are on disk first
-    CheckpointWriter w(sizeof(Real), Dim);
-    w.add_text("config", config_to_json(cfg_));
-    for (Persistent* p : parts()) p->save(w);
     const long step = run_.loop->clock.step;
-    write_file_atomic(out_ / checkpoint_name(step), w.finish());
+    collectively(comm(), [&] {
+      flush_files(true);  // the checkpoint records the tables' lengths: they are on disk first
+      CheckpointWriter w(sizeof(Real), Dim);
+      w.add_text("config", config_to_json(cfg_));
+      for (Persistent* p : parts()) p->save(w);
+      if (!comm().root()) return;
+      write_file_atomic(out_ / checkpoint_name(step), w.finish());
+      prune_checkpoints(out_, step, cfg_.output.keep_checkpoints);
+    });
     last_checkpoint_ = step;
-    prune_checkpoints(out_, step, cfg_.output.keep_checkpoints);
   }
 
   void save_summary(bool sync = true) {
+    if (!comm().root()) return;
     const RunLoop<Real, Dim>& loop = *run_.loop;
     const Ledger& l = loop.ledger;
     const RunStats& st = loop.stats;
@@ -339,7 +386,7 @@ class Simulation final : public RunObserver<Real, Dim>, public Persistent {
     params.erase("out");
     nlohmann::json j = {{"scheme", cfg_.integrator.scheme},
                         {"params", params},
-                        {"particles", loop.particles().size()},
+                        {"particles", total_particles()},
                         {"steps", steps},
                         {"sweeps", st.sweeps},
                         {"wall_s", wall_before_ + seconds_since(wall0_)},
@@ -368,13 +415,17 @@ class Simulation final : public RunObserver<Real, Dim>, public Persistent {
                         {"cfl_mean", loop.control.cfl_mean()},
                         {"max_momentum", l.momentum_scale > 0 ? l.max_momentum / l.momentum_scale : l.max_momentum},
                         {"simd_arch", simd_arch()},
-                        {"threads", omp_get_max_threads()}};
+                        {"threads", omp_get_max_threads()},
+                        {"ranks", comm().size()}};
     write_file_atomic(out_ / "summary.json", j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) + "\n",
                       sync);
   }
 
+  // Over all ranks (summed once, at the start: migration moves particles, it never makes any).
+  std::size_t total_particles() const { return total_particles_; }
+
   void progress() const {
-    if (cfg_.output.quiet) return;
+    if (cfg_.output.quiet || !comm().root()) return;
     const RunLoop<Real, Dim>& loop = *run_.loop;
     const double rate = double(loop.clock.step - step0_) / seconds_since(wall0_);
     const long total = run_.total_steps();
@@ -415,13 +466,14 @@ class Simulation final : public RunObserver<Real, Dim>, public Persistent {
       std::fprintf(stderr, "impsph: %s\n", e.what());
       if (code_ == exit_code::ok || code_ == exit_code::interrupted) code_ = exit_code::failure;
     }
+    if (!comm().root()) return;
     // Warnings are not progress: --quiet does not hide them.
     for (std::size_t k = warnings_shown_; k < warnings_.size(); ++k)
       std::fprintf(stderr, "impsph: warning: %s\n", warnings_[k].c_str());
     if (!message_.empty()) std::fprintf(stderr, "impsph: %s\n", message_.c_str());
     if (!cfg_.output.quiet && code_ == exit_code::ok)
       std::fprintf(stderr, "impsph: %s, %zu particles, %ld steps, %ld sweeps, state drift %+.3e, %.2f s\n",
-                   cfg_.integrator.scheme.c_str(), loop.particles().size(), loop.clock.step, loop.stats.sweeps, drift,
+                   cfg_.integrator.scheme.c_str(), total_particles(), loop.clock.step, loop.stats.sweeps, drift,
                    seconds_since(wall0_));
   }
 
@@ -442,6 +494,7 @@ class Simulation final : public RunObserver<Real, Dim>, public Persistent {
   int code_ = exit_code::ok;
   double wall_before_ = 0;
   long step0_ = 0, last_checkpoint_ = -1, first_unconverged_ = -1;
+  std::size_t total_particles_ = std::size_t(comm().sum((long long)run_.particles.size()));
   std::chrono::steady_clock::time_point last_save_;
   const std::chrono::steady_clock::time_point wall0_ = std::chrono::steady_clock::now();
 };
