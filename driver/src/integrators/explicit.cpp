@@ -38,8 +38,8 @@ class ExplicitIntegrator : public Integrator<typename M::real_type, M::dim> {
  protected:
   // Rates a_, d_ at (x, u, rho) with V = m/rho and p = p(rho).
   Powers rates(Particles<Real, Dim>& P, const Vec& x, const Vec& u, FieldId rho_id) {
-    const std::size_t n = P.size();
     {
+      const std::size_t n = P.size();
       const Real* rho = P[rho_id];
       const Real* m = P[P.m()];
       Real *vol = P[vol_], *p = P[p_];
@@ -49,7 +49,10 @@ class ExplicitIntegrator : public Integrator<typename M::real_type, M::dim> {
         p[i] = model_.eos.pressure(rho[i]);
       }
     }
-    nb_.prepare(P, x);  // may reorder every field: the arrays are looked up after it
+    // May reorder every field (and, distributed, migrate: the owned count changes): the arrays
+    // and the count are looked up after it.
+    nb_.prepare(P, x);
+    const std::size_t n = P.size();
     const auto& C = P;
     model_.operators(nb_, P, x, u, vol_, p_, grad_, div_);
     const auto grad = P[grad_], a = P[a_];
