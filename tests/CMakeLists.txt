@@ -10,7 +10,11 @@ gtest_discover_tests(kernel_tests DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "$
 # The installed package works for a host code: find_package(impsph) + impsph::kernels.
 add_test(NAME InstalledPackage.ConsumerBuildsAndRuns
   COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${CMAKE_BINARY_DIR} -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/consumer
-          -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer_work -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.cmake)
+          -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer_work -DMPIEXEC=${MPIEXEC_EXECUTABLE}
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.cmake)
+# The distributed consumer runs under mpirun as root in CI.
+set_tests_properties(InstalledPackage.ConsumerBuildsAndRuns PROPERTIES
+                     ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMP_WAIT_POLICY=PASSIVE")
 
 if(TARGET impsph_driver)
   add_executable(driver_tests test_eos.cpp test_integrators.cpp test_anderson.cpp test_cli.cpp test_reliability.cpp

@@ -13,3 +13,9 @@ run(${CMAKE_COMMAND} -S "${SOURCE_DIR}" -B "${WORK_DIR}/build" -DCMAKE_PREFIX_PA
     -DCMAKE_BUILD_TYPE=Release)
 run(${CMAKE_COMMAND} --build "${WORK_DIR}/build")
 run("${WORK_DIR}/build/consumer")
+# The distributed consumer, when the package has impsph::mpi and ctest gave an MPIEXEC.
+if(MPIEXEC AND EXISTS "${WORK_DIR}/build/consumer_mpi")
+  foreach(np 2 3)
+    run(${MPIEXEC} --oversubscribe -np ${np} "${WORK_DIR}/build/consumer_mpi")
+  endforeach()
+endif()
