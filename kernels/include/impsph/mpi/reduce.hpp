@@ -7,7 +7,7 @@
 //                 partials are returned unchanged, bit for bit;
 //   select_kth    the k-th smallest (0-based) of the values held by all ranks together, exactly:
 //                 a radix selection on the values' ordered bit patterns with integer counts
-//                 (8 bits a round: 4 rounds for float, 8 for double);
+//                 (11 bits a round: 3 rounds for float, 6 for double);
 //   global_max    the largest value (exact: max does not round).
 #include <mpi.h>
 
@@ -93,36 +93,45 @@ std::vector<Real> select_kth_grouped(MPI_Comm comm, std::size_t n, const KeyFn& 
                                      std::vector<unsigned long long> k) {
   using K = KeyOf<Real>;
   constexpr int bits = int(8 * sizeof(K));
+  // 11-bit digits: 3 rounds for float, 6 for double (each round is one allreduce that every
+  // rank waits for; 2048 counts a group is still a small message).
+  constexpr int radix = 11, bins = 1 << radix;
   const std::size_t groups = k.size();
   std::vector<K> prefix(groups, 0);
-  std::vector<long long> hist(groups * 256), total(groups * 256);
-  std::vector<K> keys(n);
-  std::vector<int> grp(n);
+  std::vector<long long> hist(groups * bins), total(groups * bins);
+  // Reused from call to call: a selection per fixed-point iteration should not fault in fresh pages.
+  static thread_local std::vector<K> keys;
+  static thread_local std::vector<int> grp;
+  keys.resize(n);
+  grp.resize(n);
   for (std::size_t i = 0; i < n; ++i) {
     const auto vg = value_and_group(i);
     keys[i] = ordered_key<Real>(vg.first);
     grp[i] = vg.second;
   }
-  for (int shift = bits - 8, done = 0; shift >= 0; shift -= 8, done += 8) {
+  for (int done = 0; done < bits;) {
+    const int width = std::min(radix, bits - done), shift = bits - done - width;
     std::fill(hist.begin(), hist.end(), 0);
     const K high = done ? K(~K(0) << (bits - done)) : K(0);
+    const K digit_mask = K((K(1) << width) - 1);
     for (std::size_t i = 0; i < n; ++i) {
       const int g = grp[i];
       if (g < 0 || (keys[i] & high) != prefix[std::size_t(g)]) continue;
-      ++hist[std::size_t(g) * 256 + std::size_t((keys[i] >> shift) & 255)];
+      ++hist[std::size_t(g) * bins + std::size_t((keys[i] >> shift) & digit_mask)];
     }
     MPI_Allreduce(hist.data(), total.data(), int(hist.size()), MPI_LONG_LONG, MPI_SUM, comm);
     for (std::size_t g = 0; g < groups; ++g) {
       unsigned long long below = 0;
       int b = 0;
-      for (; b < 255; ++b) {
-        const auto c = (unsigned long long)total[g * 256 + std::size_t(b)];
+      for (; b < (1 << width) - 1; ++b) {
+        const auto c = (unsigned long long)total[g * bins + std::size_t(b)];
         if (below + c > k[g]) break;
         below += c;
       }
       k[g] -= below;
       prefix[g] |= K(K(b) << shift);
     }
+    done += width;
   }
   std::vector<Real> out(groups);
   for (std::size_t g = 0; g < groups; ++g) out[g] = from_ordered_key<Real>(prefix[g]);
