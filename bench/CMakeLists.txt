@@ -19,3 +19,9 @@ check_include_file_cxx(valgrind/callgrind.h IMPSPH_HAVE_CALLGRIND_H)
 if(IMPSPH_HAVE_CALLGRIND_H)
   target_compile_definitions(impsph_bench PRIVATE IMPSPH_BENCH_CALLGRIND=1)
 endif()
+
+# The IMP iterations under mpirun (bench_mpi.cpp): rank 0 reports, halo counters.
+if(TARGET impsph_driver AND IMPSPH_MPI)
+  add_executable(impsph_bench_mpi bench_mpi.cpp)
+  target_link_libraries(impsph_bench_mpi PRIVATE impsph_driver benchmark::benchmark)
+endif()

@@ -1,0 +1,74 @@
+#pragma once
+// The IMP benchmarks' run of the 2D normal impact (bench_imp.cpp, bench_mpi.cpp): a benchmark
+// iteration is one time step; when the simulated time reaches the scene's t_end the initial state
+// is restored outside the timer, so long runs stay on the physical problem.
+#include <exception>
+
+#include "app/assembly.hpp"
+#include "common.hpp"
+
+namespace impsph::bench {
+
+template <class Real>
+struct ImpactRun {
+  // The integrator has registered its fields by now, so the copy of the particles holds every
+  // field at its starting value (the rates the first step starts from: zero).
+  explicit ImpactRun(const RunConfig& cfg) : run(cfg), initial(run.particles) {}
+
+  // Back to t = 0 with a zero initial guess.
+  void reset() {
+    run.particles = initial;
+    t = 0;
+  }
+
+  StepReport step() {
+    if (t >= run.t_end) reset();
+    const StepReport r = run.integrator->step(run.particles, run.dt);
+    t += run.dt;
+    return r;
+  }
+
+  Assembly<Real, 2> run;
+  Particles<Real, 2> initial;
+  double t = 0;
+};
+
+// Runs steps in the timed loop; the reset at t_end happens with the timer paused.
+template <class Real>
+void run_steps(benchmark::State& state, ImpactRun<Real>& run, long& iters, long& sweeps) {
+  try {
+    run.step();  // warm-up: first sort, OpenMP pool
+    InstructionRegion region;
+    for (auto _ : state) {
+      if (run.t >= run.run.t_end) {
+        state.PauseTiming();
+        run.reset();
+        state.ResumeTiming();
+      }
+      const StepReport r = run.step();
+      iters += r.iters;
+      sweeps += r.sweeps;
+    }
+  } catch (const std::exception& e) {
+    state.SkipWithError(e.what());
+  }
+}
+
+// Exactly k iterations per step: the tolerances cannot be met, and relaxation with alpha 0.5 at
+// CFL 1 keeps the iterates bounded (|beta| ~ 0.6, docs/method.md, section 3). A fixed step: the
+// adaptive control would call such a step hopeless and end it early.
+inline RunConfig fixed_iterations_config(int nx, int k) {
+  RunConfig cfg;
+  cfg.scene.nx = nx;
+  cfg.run.cfl = 1.0;
+  cfg.run.dt_control = DtControl::fixed;
+  cfg.integrator.scheme = "imp-geometric";
+  cfg.solver.relax = Relaxation::fixed;
+  cfg.solver.alpha = 0.5;
+  cfg.integrator.tol = 1e-30;
+  cfg.integrator.tol_max = 1e-30;
+  cfg.integrator.max_iters = k;
+  return cfg;
+}
+
+}  // namespace impsph::bench
