@@ -51,6 +51,15 @@ class MpiDistribution final : public Distribution<Real, Dim> {
       owners(x, n, dest);
     }
     const mpi::Distributor dist(comm_, dest);
+    ++counters_.migrations;
+    // Nobody moves (most steps): the owned sets and their order stay as they are, no copy.
+    int moves = dist.sent() + dist.received() > 0 ? 1 : 0, any = 0;
+    MPI_Allreduce(&moves, &any, 1, MPI_INT, MPI_LOR, comm_);
+    if (!any) {
+      for (auto& f : P.fields()) f.values.resize(n);
+      P.reset_owned(n);
+      return;
+    }
     const std::size_t m = dist.n_after();
     std::vector<AlignedVector<Real>> moved(P.fields().size());
     std::vector<const Real*> in;
@@ -64,7 +73,6 @@ class MpiDistribution final : public Distribution<Real, Dim> {
     dist.migrate(P.ids());
     for (std::size_t k = 0; k < P.fields().size(); ++k) P.fields()[k].values.swap(moved[k]);
     P.reset_owned(m);
-    ++counters_.migrations;
   }
 
   void build_halo(Particles<Real, Dim>& P, const VectorId<Dim>& xs, double reach) override {
