@@ -44,12 +44,8 @@ class MpiCommunicator final : public Communicator {
     MPI_Bcast(msg.data(), int(len), MPI_CHAR, first, comm_);
     return {kind, msg};
   }
-  float select(const float* v, std::size_t n, unsigned long long k) const override {
-    return mpi::select_kth(comm_, v, n, k);
-  }
-  double select(const double* v, std::size_t n, unsigned long long k) const override {
-    return mpi::select_kth(comm_, v, n, k);
-  }
+  std::array<double, 3> quantile(float* v, std::size_t n, double q) const override { return quantile_of(v, n, q); }
+  std::array<double, 3> quantile(double* v, std::size_t n, double q) const override { return quantile_of(v, n, q); }
   std::vector<std::string> gather(const std::string& mine) const override {
     long long len = (long long)mine.size();
     std::vector<long long> lens(static_cast<std::size_t>(size_));
@@ -85,6 +81,11 @@ class MpiCommunicator final : public Communicator {
   MPI_Comm comm() const { return comm_; }
 
  private:
+  template <class Real>
+  std::array<double, 3> quantile_of(const Real* v, std::size_t n, double q) const {
+    const mpi::QuantileOf<Real> r = mpi::select_quantile(comm_, v, n, q);
+    return {double(r.count), double(r.value), double(r.max)};
+  }
   static constexpr int tag_len = 7401, tag_data = 7402;
   static constexpr std::size_t piece = std::size_t(1) << 30;  // messages below 2^31 bytes
   void send_large(const char* p, std::size_t n, int to) const {

@@ -43,9 +43,11 @@ class Communicator {
   virtual bool any(bool v) const { return v; }
   // The failure of the lowest rank that has one (none if no rank has), on every rank.
   virtual Failure agree(const Failure& f) const { return f; }
-  // The k-th smallest (0-based) of the values of all ranks together, exactly.
-  virtual float select(const float* v, std::size_t n, unsigned long long k) const { return kth(v, n, k); }
-  virtual double select(const double* v, std::size_t n, unsigned long long k) const { return kth(v, n, k); }
+  // Of the values of all ranks together, exactly: the count, the q-quantile (the value of rank
+  // ceil(q count) - 1 in increasing order) and the largest. Serial: a selection in place (the
+  // values are reordered).
+  virtual std::array<double, 3> quantile(float* v, std::size_t n, double q) const { return local_quantile(v, n, q); }
+  virtual std::array<double, 3> quantile(double* v, std::size_t n, double q) const { return local_quantile(v, n, q); }
   // Every rank's bytes, on rank 0 in rank order (elsewhere: empty).
   virtual std::vector<std::string> gather(const std::string& mine) const { return {mine}; }
   // Rank 0's bytes, split: part r goes to rank r (parts has size() entries on rank 0).
@@ -53,10 +55,11 @@ class Communicator {
 
  private:
   template <class Real>
-  static Real kth(const Real* v, std::size_t n, unsigned long long k) {
-    std::vector<Real> c(v, v + n);
-    std::nth_element(c.begin(), c.begin() + long(k), c.end());
-    return c[std::size_t(k)];
+  static std::array<double, 3> local_quantile(Real* v, std::size_t n, double q) {
+    if (n == 0) return {0, 0, 0};
+    const std::size_t rank = std::min(n - 1, std::size_t(std::ceil(q * double(n))) - 1);
+    std::nth_element(v, v + long(rank), v + n);
+    return {double(n), double(v[rank]), double(*std::max_element(v + long(rank), v + n))};
   }
 };
 
@@ -95,29 +98,16 @@ inline double summed(const Communicator& c, double v) {
   return v;
 }
 
-// The q-quantile (the value of rank ceil(q n) - 1 of the n values of all ranks, in increasing
-// order) and the largest value. Serial: a selection in place (the values are reordered).
+// The q-quantile and the largest value of the n values of all ranks (Communicator::quantile).
 struct Quantile {
   bool empty = true;
   double value = 0, max = 0;
 };
 template <class Real>
 Quantile quantile_and_max(const Communicator& c, Real* v, std::size_t n, double q) {
-  Quantile r;
-  const std::size_t total = c.distributed() ? std::size_t(c.sum((long long)n)) : n;
-  if (total == 0) return r;
-  r.empty = false;
-  const std::size_t rank = std::min(total - 1, std::size_t(std::ceil(q * double(total))) - 1);
-  if (!c.distributed()) {
-    std::nth_element(v, v + long(rank), v + n);
-    r.value = double(v[rank]);
-    r.max = double(*std::max_element(v + long(rank), v + n));
-    return r;
-  }
-  r.value = double(c.select(v, n, rank));
-  const double local = n ? double(*std::max_element(v, v + n)) : -std::numeric_limits<double>::infinity();
-  r.max = c.max(local);
-  return r;
+  const std::array<double, 3> r = c.quantile(v, n, q);
+  if (r[0] == 0) return {};
+  return {false, r[1], r[2]};
 }
 
 }  // namespace impsph

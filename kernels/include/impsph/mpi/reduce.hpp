@@ -8,11 +8,13 @@
 //   select_kth    the k-th smallest (0-based) of the values held by all ranks together, exactly:
 //                 a radix selection on the values' ordered bit patterns with integer counts
 //                 (11 bits a round: 3 rounds for float, 6 for double);
+//   select_quantile  a quantile and the largest value, in the same rounds;
 //   global_max    the largest value (exact: max does not round).
 #include <mpi.h>
 
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <cstring>
@@ -85,20 +87,26 @@ Real from_ordered_key(KeyOf<Real> k) {
   return v;
 }
 
-// Several selections at once: value v[i] belongs to group group[i] (or none if group[i] < 0),
-// and for each group g the k[g]-th smallest value of the group over all ranks is returned (the
-// group must hold more than k[g] values). Collective; every rank gets the same values.
-template <class Real, class KeyFn>
-std::vector<Real> select_kth_grouped(MPI_Comm comm, std::size_t n, const KeyFn& value_and_group,
-                                     std::vector<unsigned long long> k) {
+// The core of the selections below: the values (v, group) = value_and_group(i) of all ranks, and
+// queries, each for the k-th smallest of one group. The ranks k are chosen after the first
+// round, from the groups' total counts (which that round's histograms give for free):
+// ranks(totals) returns one k per query (each below its group's total), or nothing to stop
+// (every rank gets the same totals, so all stop together). Collective; every rank gets the same
+// values.
+template <class Real, class KeyFn, class RankFn>
+std::vector<Real> radix_select(MPI_Comm comm, std::size_t n, const KeyFn& value_and_group, std::size_t groups,
+                               const std::vector<int>& query_group, const RankFn& ranks) {
   using K = KeyOf<Real>;
   constexpr int bits = int(8 * sizeof(K));
   // 11-bit digits: 3 rounds for float, 6 for double (each round is one allreduce that every
-  // rank waits for; 2048 counts a group is still a small message).
+  // rank waits for; 2048 counts a query is still a small message).
   constexpr int radix = 11, bins = 1 << radix;
-  const std::size_t groups = k.size();
-  std::vector<K> prefix(groups, 0);
-  std::vector<long long> hist(groups * bins), total(groups * bins);
+  const std::size_t queries = query_group.size();
+  std::vector<std::vector<std::size_t>> of_group(groups);
+  for (std::size_t qi = 0; qi < queries; ++qi) of_group[std::size_t(query_group[qi])].push_back(qi);
+  std::vector<K> prefix(queries, 0);
+  std::vector<unsigned long long> k;
+  std::vector<long long> hist(queries * bins), total(queries * bins);
   // Reused from call to call: a selection per fixed-point iteration should not fault in fresh pages.
   static thread_local std::vector<K> keys;
   static thread_local std::vector<int> grp;
@@ -115,27 +123,47 @@ std::vector<Real> select_kth_grouped(MPI_Comm comm, std::size_t n, const KeyFn& 
     const K high = done ? K(~K(0) << (bits - done)) : K(0);
     const K digit_mask = K((K(1) << width) - 1);
     for (std::size_t i = 0; i < n; ++i) {
-      const int g = grp[i];
-      if (g < 0 || (keys[i] & high) != prefix[std::size_t(g)]) continue;
-      ++hist[std::size_t(g) * bins + std::size_t((keys[i] >> shift) & digit_mask)];
+      if (grp[i] < 0) continue;
+      for (const std::size_t qi : of_group[std::size_t(grp[i])])
+        if ((keys[i] & high) == prefix[qi]) ++hist[qi * bins + std::size_t((keys[i] >> shift) & digit_mask)];
     }
     MPI_Allreduce(hist.data(), total.data(), int(hist.size()), MPI_LONG_LONG, MPI_SUM, comm);
-    for (std::size_t g = 0; g < groups; ++g) {
+    if (done == 0) {
+      std::vector<unsigned long long> totals(groups, 0);
+      for (std::size_t g = 0; g < groups; ++g)
+        if (!of_group[g].empty())
+          for (int b = 0; b < bins; ++b) totals[g] += (unsigned long long)total[of_group[g][0] * bins + std::size_t(b)];
+      k = ranks(totals);
+      if (k.size() != queries) return {};
+    }
+    for (std::size_t qi = 0; qi < queries; ++qi) {
       unsigned long long below = 0;
       int b = 0;
       for (; b < (1 << width) - 1; ++b) {
-        const auto c = (unsigned long long)total[g * bins + std::size_t(b)];
-        if (below + c > k[g]) break;
+        const auto c = (unsigned long long)total[qi * bins + std::size_t(b)];
+        if (below + c > k[qi]) break;
         below += c;
       }
-      k[g] -= below;
-      prefix[g] |= K(K(b) << shift);
+      k[qi] -= below;
+      prefix[qi] |= K(K(b) << shift);
     }
     done += width;
   }
-  std::vector<Real> out(groups);
-  for (std::size_t g = 0; g < groups; ++g) out[g] = from_ordered_key<Real>(prefix[g]);
+  std::vector<Real> out(queries);
+  for (std::size_t qi = 0; qi < queries; ++qi) out[qi] = from_ordered_key<Real>(prefix[qi]);
   return out;
+}
+
+// Several selections at once: value v[i] belongs to group group[i] (or none if group[i] < 0),
+// and for each group g the k[g]-th smallest value of the group over all ranks is returned (the
+// group must hold more than k[g] values). Collective; every rank gets the same values.
+template <class Real, class KeyFn>
+std::vector<Real> select_kth_grouped(MPI_Comm comm, std::size_t n, const KeyFn& value_and_group,
+                                     const std::vector<unsigned long long>& k) {
+  std::vector<int> query_group(k.size());
+  for (std::size_t g = 0; g < k.size(); ++g) query_group[g] = int(g);
+  return radix_select<Real>(comm, n, value_and_group, k.size(), query_group,
+                            [&k](const std::vector<unsigned long long>&) { return k; });
 }
 
 // The k-th smallest (0-based) of the values v[0..n) of all ranks together; k must be below the
@@ -144,6 +172,31 @@ template <class Real>
 Real select_kth(MPI_Comm comm, const Real* v, std::size_t n, unsigned long long k) {
   return select_kth_grouped<Real>(
       comm, n, [v](std::size_t i) { return std::pair<Real, int>(v[i], 0); }, {k})[0];
+}
+
+// The q-quantile of the values v[0..n) of all ranks (the value of rank ceil(q N) - 1 of the N
+// values in increasing order), their largest value and N, in the rounds of one selection.
+template <class Real>
+struct QuantileOf {
+  unsigned long long count = 0;
+  Real value = 0, max = 0;
+};
+template <class Real>
+QuantileOf<Real> select_quantile(MPI_Comm comm, const Real* v, std::size_t n, double q) {
+  QuantileOf<Real> r;
+  const std::vector<Real> found = radix_select<Real>(
+      comm, n, [v](std::size_t i) { return std::pair<Real, int>(v[i], 0); }, 1, {0, 0},
+      [&](const std::vector<unsigned long long>& totals) -> std::vector<unsigned long long> {
+        r.count = totals[0];
+        if (r.count == 0) return {};
+        const auto at = (unsigned long long)std::ceil(q * double(r.count));
+        return {std::min(r.count - 1, at > 0 ? at - 1 : 0), r.count - 1};
+      });
+  if (found.size() == 2) {
+    r.value = found[0];
+    r.max = found[1];
+  }
+  return r;
 }
 
 }  // namespace impsph::mpi
