@@ -466,14 +466,16 @@ class RunState final : public Persistent {
       counts.push_back(c);
       total += c;
     }
-    const auto column = [&](std::size_t offset_of_first, std::size_t bytes_each) {
+    // A part holds n, the ids (4 bytes each), then the carried fields in order: block b of every
+    // part, rank by rank. Block 0 is the ids, block 1 + f the f-th carried field.
+    const auto column = [&](std::size_t block, std::size_t bytes_each) {
       std::string col;
       col.reserve(total * bytes_each);
-      std::size_t k = 0;
-      for (const auto& part : parts) {
-        const std::size_t c = counts[k++];
-        // Blocks in a part: n, ids, then the carried fields in order.
-        col.append(part.data() + sizeof(std::uint64_t) + offset_of_first * c, c * bytes_each);
+      for (std::size_t k = 0; k < parts.size(); ++k) {
+        const std::size_t c = counts[k];
+        const std::size_t at =
+            sizeof(std::uint64_t) + (block == 0 ? 0 : c * sizeof(std::uint32_t) + (block - 1) * c * sizeof(Real));
+        col.append(parts[k].data() + at, c * bytes_each);
       }
       return col;
     };
@@ -482,20 +484,8 @@ class RunState final : public Persistent {
     std::size_t field = 0;
     for (const auto& f : P.fields()) {
       if (f.keep != Keep::carried) continue;
-      // The field's block starts after the ids (4 bytes each) and the fields before it.
-      const std::string col = [&] {
-        std::string c;
-        c.reserve(total * sizeof(Real));
-        std::size_t k = 0;
-        for (const auto& part : parts) {
-          const std::size_t cnt = counts[k++];
-          const std::size_t at = sizeof(std::uint64_t) + cnt * sizeof(std::uint32_t) + field * cnt * sizeof(Real);
-          c.append(part.data() + at, cnt * sizeof(Real));
-        }
-        return c;
-      }();
+      const std::string col = column(1 + field++, sizeof(Real));
       w.add("field." + f.name, col.data(), col.size());
-      ++field;
     }
     w.add_array("decomposition.counts", counts.data(), counts.size());
     const std::vector<double> part = P.distribution() ? P.distribution()->partition_state() : std::vector<double>{};
