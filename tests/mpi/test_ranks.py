@@ -98,6 +98,17 @@ class Ranks(unittest.TestCase):
         self.agree("tg", ["taylor-green", "--nx", "16", "--cfl", "1", "--steps", "4", "--tol", "1e-10",
                           "--dt-control", "fixed"], 1e-12)
 
+    def test_rebalance_every_step(self):
+        # Threshold 0: a new partition at nearly every step's first sort (any imbalance), so
+        # particles migrate between ranks many times; the results must not notice.
+        self.agree("rebalance", ["taylor-green", "--nx", "16", "--cfl", "2", "--steps", "6", "--tol", "1e-10",
+                                 "--solver", "anderson", "--dt-control", "fixed", "--rebalance-threshold", "0"],
+                   1e-12)
+        r = mpirun(2, ["run", "taylor-green", "--nx", "8", "--rebalance-threshold", "-1", "--quiet", "--out",
+                       str(self.root / "bad_threshold")])
+        self.assertEqual(r.returncode, 2, r.stderr)
+        self.assertEqual(r.stderr.count("rebalance-threshold"), 1, r.stderr)
+
     def test_explicit_rk4(self):
         self.agree("rk4", ["normal-impact", "--nx", "20", "--cfl", "0.5", "--steps", "5", "--scheme", "rk4",
                            "--dt-control", "fixed"], 1e-12)
