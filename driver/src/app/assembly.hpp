@@ -114,9 +114,7 @@ struct Assembly {
 
  private:
   std::size_t first_ = 0;  // this rank's first particle in the scene's order
- public:
 
- private:
   // This rank's even share of n particles: the first and how many.
   static std::pair<std::size_t, std::size_t> share(std::size_t n, const Communicator& comm) {
     const auto at = [&](int r) { return std::size_t((unsigned long long)n * unsigned(r) / unsigned(comm.size())); };
