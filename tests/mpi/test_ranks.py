@@ -139,6 +139,20 @@ class Ranks(unittest.TestCase):
             self.assertEqual(res.stderr.count("impsph:"), 1, res.stderr)
             self.assertIn("no neighbour", res.stderr)
 
+    def test_error_of_one_rank_ends_all(self):
+        # Only rank 0 touches the output directory: its failure there must end every rank with
+        # the status one process has, and one message.
+        blocker = self.root / "a_file"
+        blocker.write_text("")
+        args = ["run", "normal-impact", "--nx", "10", "--steps", "1", "--quiet", "--out", str(blocker / "out")]
+        one = subprocess.run([IMPSPH] + args, env=ENV, capture_output=True, text=True, timeout=TIMEOUT)
+        self.assertNotEqual(one.returncode, 0)
+        for r in (2, 3):
+            res = mpirun(r, args)
+            self.assertEqual(res.returncode, one.returncode, res.stderr)
+            self.assertEqual(res.stderr.count("impsph:"), 1, res.stderr)
+            self.assertIn("cannot create output directory", res.stderr)
+
     def test_divergence_exit_3_everywhere(self):
         for r in (2, 3):
             out = self.root / f"div_np{r}"
