@@ -28,7 +28,8 @@ ENV = dict(os.environ, OMP_NUM_THREADS="1", OMP_WAIT_POLICY="PASSIVE", OMPI_ALLO
 
 def mpirun(ranks, args):
     cmd = [MPIEXEC, "--oversubscribe", "-np", str(ranks), IMPSPH] + args
-    return subprocess.run(cmd, env=ENV, capture_output=True, text=True, timeout=TIMEOUT)
+    # mpirun forwards its stdin to rank 0: never the test runner's.
+    return subprocess.run(cmd, env=ENV, capture_output=True, text=True, timeout=TIMEOUT, stdin=subprocess.DEVNULL)
 
 
 def table(path):
@@ -176,7 +177,7 @@ class Ranks(unittest.TestCase):
 
     def test_info_reports_mpi(self):
         res = subprocess.run([MPIEXEC, "--oversubscribe", "-np", "2", IMPSPH, "info"], env=ENV, capture_output=True,
-                             text=True, timeout=TIMEOUT)
+                             text=True, timeout=TIMEOUT, stdin=subprocess.DEVNULL)
         self.assertEqual(res.returncode, 0, res.stderr)
         self.assertIn("ranks: 2", res.stdout)
         self.assertIn("Open MPI", res.stdout)
