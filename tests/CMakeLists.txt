@@ -10,7 +10,11 @@ gtest_discover_tests(kernel_tests DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "$
 # The installed package works for a host code: find_package(impsph) + impsph::kernels.
 add_test(NAME InstalledPackage.ConsumerBuildsAndRuns
   COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${CMAKE_BINARY_DIR} -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/consumer
-          -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer_work -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.cmake)
+          -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer_work -DMPIEXEC=${MPIEXEC_EXECUTABLE}
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.cmake)
+# The distributed consumer runs under mpirun as root in CI.
+set_tests_properties(InstalledPackage.ConsumerBuildsAndRuns PROPERTIES
+                     ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMP_WAIT_POLICY=PASSIVE")
 
 if(TARGET impsph_driver)
   add_executable(driver_tests test_eos.cpp test_integrators.cpp test_anderson.cpp test_cli.cpp test_reliability.cpp
@@ -26,3 +30,15 @@ if(TARGET impsph_driver)
 endif()
 
 add_subdirectory(tools)
+
+# Distributed runs under mpirun -np 1, 2 and 3 (tests/mpi/test_ranks.py): agreement across rank
+# counts, restarts on other rank counts, errors on every rank, the parallel VTK, impsph info.
+if(IMPSPH_MPI AND TARGET impsph)
+  foreach(case relaxation_cfl1_double anderson_cfl2_double float_3d periodic_taylor_green explicit_rk4
+               newton_adaptive rebalance_every_step restart_on_other_rank_counts bad_input_one_message_exit_2
+               error_of_one_rank_ends_all divergence_exit_3_everywhere parallel_vtk info_reports_mpi)
+    add_test(NAME Mpi.${case} COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_ranks.py Ranks.test_${case})
+    set_tests_properties(Mpi.${case} PROPERTIES TIMEOUT 300
+                         ENVIRONMENT "IMPSPH=$<TARGET_FILE:impsph>;MPIEXEC=${MPIEXEC_EXECUTABLE}")
+  endforeach()
+endif()

@@ -38,8 +38,8 @@ class ExplicitIntegrator : public Integrator<typename M::real_type, M::dim> {
  protected:
   // Rates a_, d_ at (x, u, rho) with V = m/rho and p = p(rho).
   Powers rates(Particles<Real, Dim>& P, const Vec& x, const Vec& u, FieldId rho_id) {
-    const std::size_t n = P.size();
     {
+      const std::size_t n = P.size();
       const Real* rho = P[rho_id];
       const Real* m = P[P.m()];
       Real *vol = P[vol_], *p = P[p_];
@@ -49,14 +49,17 @@ class ExplicitIntegrator : public Integrator<typename M::real_type, M::dim> {
         p[i] = model_.eos.pressure(rho[i]);
       }
     }
-    nb_.prepare(P, x);  // may reorder every field: the arrays are looked up after it
+    // May reorder every field (and, distributed, migrate: the owned count changes): the arrays
+    // and the count are looked up after it.
+    nb_.prepare(P, x);
+    const std::size_t n = P.size();
     const auto& C = P;
-    model_.operators(nb_, C[x], C[u], C[vol_], C[p_], P[grad_], P[div_], n);
+    model_.operators(nb_, P, x, u, vol_, p_, grad_, div_);
     const auto grad = P[grad_], a = P[a_];
     const auto uc = C[u];
     const Real *div = P[div_], *rho = P[rho_id], *vol = P[vol_], *p = P[p_];
     Real* d = P[d_];
-    const auto s = deterministic_sums<2>(n, [&](std::size_t i) {
+    const auto s = global_sums<2>(P.comm(), n, [&](std::size_t i) {
       M::rates(grad, div, rho, i, a, d);
       return M::powers(grad, div, uc, vol, p, i);
     });
@@ -79,7 +82,7 @@ class ExplicitIntegrator : public Integrator<typename M::real_type, M::dim> {
       }
       rhos[i] = rho[i] + c * d[i];
     }
-    check_physical<Real, Dim>(C[xs_], C[us_], rhos, n, "intermediate stage");
+    check_physical<Real, Dim>(C[xs_], C[us_], rhos, n, "intermediate stage", P.comm());
   }
 
   // acc += w * (x-rate, a_, d_); first starts the sums.

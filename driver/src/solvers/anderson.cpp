@@ -99,7 +99,7 @@ class Anderson final : public FixedPointSolver<Real> {
     // difference, the right-hand side dF^T f and |f|^2: one pass.
     const std::vector<int> cols = columns();
     const int nc = int(cols.size());
-    std::vector<double> dots = first_pass(z, g, prev, push, slot, cols);
+    std::vector<double> dots = summed(store_.comm(), first_pass(z, g, prev, push, slot, cols));
     const double fnorm = std::sqrt(dots.back());
     if (push)
       for (int j = 0; j < nc; ++j) gram_(cols[std::size_t(j)], slot) = gram_(slot, cols[std::size_t(j)]) = dots[std::size_t(j)];
