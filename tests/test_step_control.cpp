@@ -133,7 +133,14 @@ TEST_P(DefaultsHold, ExitZeroAndEveryStepConverged) {
 INSTANTIATE_TEST_SUITE_P(Grid, DefaultsHold,
                          ::testing::Combine(::testing::Values(0.25, 0.5, 1.0, 2.0, 5.0, 10.0, 20.0),
                                             ::testing::Values("imp-geometric", "imp-arithmetic"),
-                                            ::testing::Values("mid", "start")));
+                                            ::testing::Values("mid", "start")),
+                         [](const auto& info) {
+                           std::string name = "cfl" + std::to_string(int(std::get<0>(info.param) * 100)) + "_" +
+                                              std::get<1>(info.param) + "_" + std::get<2>(info.param);
+                           for (char& ch : name)
+                             if (ch == '-') ch = '_';
+                           return name;
+                         });
 
 // Explicit schemes reject a step that ends in a state that is not physical (a density that is
 // not positive): RK4 at CFL 5, far beyond its limit, is cut until its steps stay physical. (It
