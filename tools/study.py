@@ -47,7 +47,7 @@ def cmd_impact(a):
         for scheme, (d, code, s) in per_scheme.items():
             per_t = s["sweeps"] / s["t_c0"] if s["t_c0"] > 0 else float("nan")
             print(f"  {scheme}: status {s['status']}, steps {s['steps']} (cfl mean {s['cfl_mean']:.3g}), "
-                  f"state drift {s['drift_state']:+.3e} (max {impact.max_state_drift(d):.3e}), "
+                  f"state drift {s['drift_state']:+.3e} (max {runs.max_state_drift(d):.3e}), "
                   f"integrated drift {s['drift_int']:+.3e}, worst residual {s['residual_worst']:.2e}, "
                   f"{s['sweeps']} sweeps ({per_t:.0f} per t c0), {s['wall_s']:.1f} s")
     files = impact.plot_impact(results, a.out, matplotlib_pyplot())
@@ -135,13 +135,22 @@ def cmd_cost(a):
     return publish(a.out, "cost", cost.CSV_HEADER, rows, cost.report(rows, "impsph", a.cfl, header))
 
 
-def size_list(text):
-    """nx:t_end pairs, e.g. 100:3,316:1."""
+def colon_tuples(text, types, last_default=None):
+    """Comma-separated a:b[:c] items as typed tuples; a missing last field is last_default (if any)."""
     out = []
     for item in (v for v in text.split(",") if v):
-        nx, _, t_end = item.partition(":")
-        out.append((int(nx), float(t_end or 3)))
+        fields = item.split(":")
+        if last_default is not None and len(fields) == len(types) - 1:
+            fields.append(str(last_default))
+        if len(fields) != len(types):
+            raise argparse.ArgumentTypeError(f"{item!r}: expected {len(types)} fields separated by ':'")
+        out.append(tuple(t(v) for t, v in zip(types, fields)))
     return out
+
+
+def size_list(text):
+    """nx:t_end pairs, e.g. 100:3,316:1 (t_end 3 unless given)."""
+    return colon_tuples(text, (int, float), 3)
 
 
 def cmd_dispersion(a):
@@ -165,12 +174,8 @@ def cmd_scaling(a):
 
 
 def scaling_sizes(text):
-    """dim:nx:t_end triples, e.g. 2:100:3,3:46:1."""
-    out = []
-    for item in (v for v in text.split(",") if v):
-        dim, nx, t_end = (item.split(":") + ["3"])[:3]
-        out.append((int(dim), int(nx), float(t_end)))
-    return out
+    """dim:nx:t_end triples, e.g. 2:100:3,3:46:1 (t_end 3 unless given)."""
+    return colon_tuples(text, (int, int, float), 3)
 
 
 def cmd_defaults(a):
@@ -317,7 +322,7 @@ def main(argv=None):
                    help="NAME=OPTIONS, repeatable (default: defaults= , no options); exit 1 if the first fails a cell")
     s.add_argument("--jobs", type=int, default=1)
     s.add_argument("--cfls", type=float_list, default=list(defaults.CFLS))
-    s.add_argument("--grid-sizes", type=lambda t: [tuple(int(v) for v in x.split(":")) for x in t.split(",") if x],
+    s.add_argument("--grid-sizes", type=lambda t: colon_tuples(t, (int, int)),
                    default=list(defaults.SIZES), help="dim:nx pairs (default 2:20,2:100,3:16)")
     s.set_defaults(func=cmd_defaults, scene=runs.SCENE)
 

@@ -98,8 +98,7 @@ def final_fields(result, t_end):
 
 
 def energy_error(result):
-    e = runs.read_csv(os.path.join(result.directory, "energy.csv"))["E"]
-    return max(abs(v - e[0]) for v in e) / e[0]
+    return runs.max_state_drift(result.directory)
 
 
 def field_errors(fields, ref):

@@ -28,8 +28,7 @@ def run_all(binary, out, sizes, cfl, threads, log=print):
         for solver in SOLVERS:
             d = os.path.join(out, "runs", f"nx{nx}_{solver}")
             code, s = runs.run(binary, d, command(nx, cfl, t_end, threads, solver))
-            e = runs.read_csv(os.path.join(d, "energy.csv"))
-            drift = max(abs(v - e["E"][0]) for v in e["E"]) / abs(e["E"][0])
+            drift = runs.max_state_drift(d)
             t = s["t_c0"]
             rows.append({"nx": nx, "particles": s["particles"], "solver": solver, "t_c0": t, "steps": s["steps"],
                          "cfl_mean": s["cfl_mean"], "rejected_steps": s["rejected_steps"],

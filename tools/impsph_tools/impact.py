@@ -49,20 +49,13 @@ def energy_table(d):
     return runs.read_csv(os.path.join(d, "energy.csv"))
 
 
-def max_state_drift(d):
-    """max over the accepted steps of |E - E0| / E0."""
-    e = energy_table(d)
-    e0 = e["E"][0]
-    return max(abs(v - e0) for v in e["E"]) / abs(e0)
-
-
 def checks(results):
     """The converged panel's claims: [(text, holds)]."""
     if "converged" not in results:
         return []
     runs_ = results["converged"][1]
     new_d, old_d = runs_["imp-geometric"][0], runs_["imp-arithmetic"][0]
-    new_max = max_state_drift(new_d)
+    new_max = runs.max_state_drift(new_d)
     new_end = abs(runs_["imp-geometric"][2]["drift_state"])
     old_end = abs(runs_["imp-arithmetic"][2]["drift_state"])
     unconverged = sum(s["unconverged_steps"] for _, _, s in runs_.values())

@@ -53,6 +53,12 @@ def read_csv(path):
     return cols
 
 
+def max_state_drift(directory):
+    """max over a run's rows of energy.csv of |E - E0| / E0 (E the state energy)."""
+    e = read_csv(os.path.join(directory, "energy.csv"))["E"]
+    return max(abs(v - e[0]) for v in e) / abs(e[0])
+
+
 def write_csv(path, header, rows):
     tmp = path + ".tmp"
     with open(tmp, "w", newline="") as f:

@@ -24,8 +24,7 @@ def run_all(binary, out, sizes, cfl, threads, log=print):
         d = os.path.join(out, "runs", f"d{dim}_nx{nx}")
         code, s = runs.run(binary, d, ["--dim", dim, "--nx", nx, "--cfl", cfl, "--t-end", f"{t_end:g}",
                                        "--threads", threads])
-        e = runs.read_csv(os.path.join(d, "energy.csv"))
-        drift = max(abs(v - e["E"][0]) for v in e["E"]) / abs(e["E"][0])
+        drift = runs.max_state_drift(d)
         t = s["t_c0"]
         rows.append({"dim": dim, "nx": nx, "particles": s["particles"], "t_c0": t, "scaled_to": T_END,
                      "steps": s["steps"], "cfl_mean": s["cfl_mean"], "sweeps": s["sweeps"],
