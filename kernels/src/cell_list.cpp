@@ -332,15 +332,19 @@ void CellList<Real, Dim>::fill_cluster_list(ClusterList<Real, Dim>& list, std::s
 #pragma omp parallel
   {
     std::vector<std::pair<std::uint8_t, std::uint32_t>> found;
+    found.reserve(1024);
+    // The cluster's positions in double, axis by axis (width <= 256).
+    std::array<std::array<double, 256>, Dim> xc;
 #pragma omp for schedule(dynamic, 16)
     for (long long cc = 0; cc < (long long)nclusters; ++cc) {
-      const std::size_t c = std::size_t(cc), a = list.first[c], b = list.first[c + 1];
+      const std::size_t c = std::size_t(cc), a = list.first[c], b = list.first[c + 1], len = b - a;
       std::array<double, Dim> lo, hi;
       for (int d = 0; d < Dim; ++d) {
-        lo[d] = hi[d] = double(x_ref_[d][a]);
-        for (std::size_t i = a; i < b; ++i) {
-          lo[d] = std::min(lo[d], double(x_ref_[d][i]));
-          hi[d] = std::max(hi[d], double(x_ref_[d][i]));
+        for (std::size_t i = 0; i < len; ++i) xc[d][i] = double(x_ref_[d][a + i]);
+        lo[d] = hi[d] = xc[d][0];
+        for (std::size_t i = 0; i < len; ++i) {
+          lo[d] = std::min(lo[d], xc[d][i]);
+          hi[d] = std::max(hi[d], xc[d][i]);
         }
       }
       // The stencil of the cluster's cells: one row, columns from those of its first and last.
@@ -358,17 +362,23 @@ void CellList<Real, Dim>::fill_cluster_list(ClusterList<Real, Dim>& list, std::s
           }
           if (!(r2 < reach2)) continue;
           // Near the box: a candidate only if within reach of one of the cluster's particles.
-          for (std::size_t i = a; i < b; ++i) {
+          // They are sorted by x (one row of cells, by x within a cell): try the one nearest in
+          // x first, then outwards, so that most candidates are accepted by the first test.
+          const std::size_t k = std::size_t(std::lower_bound(xc[0].begin(), xc[0].begin() + long(len), p[0]) - xc[0].begin());
+          const auto within = [&](std::size_t i) {
             double q2 = 0;
             for (int d = 0; d < Dim; ++d) {
-              const double t = double(x_ref_[d][i]) - p[d];
+              const double t = xc[d][i] - p[d];
               q2 += t * t;
             }
-            if (q2 < reach2) {
-              found.emplace_back(id, std::uint32_t(j));
-              break;
-            }
+            return q2 < reach2;
+          };
+          bool near = false;
+          for (std::size_t up = k, down = k; !near && (up < len || down > 0);) {
+            if (up < len) near = within(up++);
+            if (!near && down > 0) near = within(--down);
           }
+          if (near) found.emplace_back(id, std::uint32_t(j));
         }
       };
       for_each_stencil_segment(cell, col_last, [&](std::size_t first, std::size_t last, const std::array<long long, Dim>& wrap) {
@@ -381,9 +391,10 @@ void CellList<Real, Dim>::fill_cluster_list(ClusterList<Real, Dim>& list, std::s
         scan(owned_start_[first], owned_start_[last], s, std::uint8_t(id));
         scan(n_owned_ + ghost_start_[first], n_owned_ + ghost_start_[last], s, std::uint8_t(id));
       });
-      // One group per shift (almost always one), each in visiting order.
-      std::stable_sort(found.begin(), found.end(),
-                       [](const auto& p, const auto& q) { return p.first < q.first; });
+      // One group per shift (almost always one, then already in order), each in visiting order.
+      const bool one_shift = std::all_of(found.begin(), found.end(), [&](const auto& p) { return p.first == found[0].first; });
+      if (!one_shift)
+        std::stable_sort(found.begin(), found.end(), [](const auto& p, const auto& q) { return p.first < q.first; });
       auto& js = cand[c];
       auto& gs = grp[c];
       js.resize(found.size());
