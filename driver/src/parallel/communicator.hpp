@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "impsph/reduce.hpp"
+#include "parallel/selection.hpp"
 
 namespace impsph {
 
@@ -44,8 +45,8 @@ class Communicator {
   // The failure of the lowest rank that has one (none if no rank has), on every rank.
   virtual Failure agree(const Failure& f) const { return f; }
   // Of the values of all ranks together, exactly: the count, the q-quantile (the value of rank
-  // ceil(q count) - 1 in increasing order) and the largest. Serial: a selection in place (the
-  // values are reordered).
+  // ceil(q count) - 1 in increasing order) and the largest. Serial: a radix selection when the
+  // values are non-negative numbers, else a selection in place (the values are reordered).
   virtual std::array<double, 3> quantile(float* v, std::size_t n, double q) const { return local_quantile(v, n, q); }
   virtual std::array<double, 3> quantile(double* v, std::size_t n, double q) const { return local_quantile(v, n, q); }
   // Every rank's bytes, on rank 0 in rank order (elsewhere: empty).
@@ -58,6 +59,7 @@ class Communicator {
   static std::array<double, 3> local_quantile(Real* v, std::size_t n, double q) {
     if (n == 0) return {0, 0, 0};
     const std::size_t rank = std::min(n - 1, std::size_t(std::ceil(q * double(n))) - 1);
+    if (const auto r = radix_select(v, n, rank)) return {double(n), double(r->kth), double(r->max)};
     std::nth_element(v, v + long(rank), v + n);
     return {double(n), double(v[rank]), double(*std::max_element(v + long(rank), v + n))};
   }

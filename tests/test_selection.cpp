@@ -1,0 +1,70 @@
+// The radix selection behind the residual's 95th percentile, against std::nth_element: the same
+// value at every rank, for any thread count, and a refusal (so that the caller falls back) for
+// values it cannot order by their bits.
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <random>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <omp.h>
+
+#include "parallel/communicator.hpp"
+#include "parallel/selection.hpp"
+
+namespace impsph {
+namespace {
+
+template <class Real>
+std::vector<Real> residual_like(std::size_t n, unsigned seed) {
+  // Spread over many binades, with ties, zeros, subnormals and an infinity.
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> e(-40, 5);
+  std::vector<Real> v(n);
+  for (auto& x : v) x = Real(std::pow(10.0, e(rng)));
+  for (std::size_t i = 0; i < n; i += 7) v[i] = v[(i * 31) % n];
+  v[0] = 0;
+  v[n / 2] = std::numeric_limits<Real>::denorm_min();
+  v[n - 1] = std::numeric_limits<Real>::infinity();
+  return v;
+}
+
+template <class Real>
+void agrees_with_nth_element() {
+  for (const std::size_t n : {std::size_t(1), std::size_t(2), std::size_t(17), std::size_t(5000)}) {
+    const std::vector<Real> v = n == 1 ? std::vector<Real>{Real(3)} : residual_like<Real>(n, unsigned(n));
+    for (const std::size_t k : {std::size_t(0), n / 3, (95 * n) / 100, n - 1}) {
+      std::vector<Real> sorted = v;
+      std::nth_element(sorted.begin(), sorted.begin() + long(k), sorted.end());
+      for (const int threads : {1, 2, 3}) {
+        omp_set_num_threads(threads);
+        const auto r = radix_select(v.data(), n, k);
+        ASSERT_TRUE(r.has_value());
+        EXPECT_EQ(r->kth, sorted[k]) << "n " << n << " k " << k << " threads " << threads;
+        EXPECT_EQ(r->max, *std::max_element(v.begin(), v.end()));
+      }
+    }
+  }
+  omp_set_num_threads(omp_get_num_procs());
+}
+
+TEST(RadixSelect, FloatAgreesWithNthElement) { agrees_with_nth_element<float>(); }
+TEST(RadixSelect, DoubleAgreesWithNthElement) { agrees_with_nth_element<double>(); }
+
+TEST(RadixSelect, RefusesWhatItCannotOrderByBits) {
+  std::vector<float> v = residual_like<float>(100, 1);
+  v[10] = -1.0f;
+  EXPECT_FALSE(radix_select(v.data(), v.size(), 50).has_value());
+  v[10] = -0.0f;
+  EXPECT_FALSE(radix_select(v.data(), v.size(), 50).has_value());
+  v[10] = std::numeric_limits<float>::quiet_NaN();
+  EXPECT_FALSE(radix_select(v.data(), v.size(), 50).has_value());
+  // The communicator still answers, by the fallback selection.
+  v[10] = -1.0f;
+  const auto q = serial_communicator().quantile(v.data(), v.size(), 0.01);  // rank 0: the smallest
+  EXPECT_EQ(q[1], -1.0);
+}
+
+}  // namespace
+}  // namespace impsph
