@@ -39,6 +39,9 @@ add_compile_options(-Wall -Wextra)
 # of a run depended on the optimisation level and on inlining (Release and the sanitizer build
 # differed). The kernels call fma explicitly where they want one; nothing else is fused.
 add_compile_options(-ffp-contract=off)
+# sqrt must set errno for a negative argument unless told otherwise, which keeps every loop with
+# a square root from vectorising. impsph never reads errno; the values are the same.
+add_compile_options(-fno-math-errno)
 
 add_subdirectory(kernels)
 if(IMPSPH_BUILD_DRIVER)
