@@ -75,11 +75,12 @@ class Neighbourhood {
   bool prepare(Particles<Real, Dim>& P, const VectorId<Dim>& xs) {
     if (Distribution<Real, Dim>* D = P.distribution()) return prepare_distributed(P, xs, *D);
     const auto xp = const_positions(P, xs);
-    const bool need = !sorted_ || step_started_ || rebuild_ == Rebuild::always || !cells_->still_valid(xp);
+    const bool start = step_started_ || !sorted_;
+    const bool need = start || rebuild_ == Rebuild::always || !cells_->still_valid(xp);
     step_started_ = false;
     if (!need) return false;
     wrap(P, xs);
-    P.apply(cells_->build(xp, P.size(), P.size()));
+    P.apply(cells_->build(xp, P.size(), P.size()), start);
     sorted_ = true;
     ++sorts_;
     check_clumping();
@@ -160,7 +161,7 @@ class Neighbourhood {
     D.build_halo(P, xs, double(options_.radius) + double(options_.skin));
     const std::vector<std::size_t>* perm = nullptr;
     collectively(comm, [&] { perm = &cells_->build(const_positions(P, xs), P.size(), P.n_total()); });
-    P.apply(*perm);
+    P.apply(*perm, start);
     D.reordered(*perm, P.size());
     sorted_ = true;
     ++sorts_;

@@ -54,6 +54,9 @@ using VectorId = std::array<FieldId, std::size_t(Dim)>;
 enum class Keep {
   scratch,  // rebuilt within a step
   carried,  // part of the state the next step starts from: checkpointed
+  // Scratch that a step writes before it reads it (a solver's history): meaningless at a step's
+  // first sort, which does not reorder it; later sorts within the step do.
+  step_history,
 };
 
 // What the solvers see of the container: they work on flat arrays and know nothing of Dim.
@@ -175,17 +178,22 @@ class Particles final : public FieldStore<Real> {
   // moves once registered, so arrays looked up before a re-sort (e.g. by a solver in the middle
   // of an update) stay valid and see the new order. With ghosts, perm covers n_total() (owned
   // among themselves first): fields without ghost entries take its owned part.
-  void apply(const std::vector<std::size_t>& perm) {
+  // step_start: the first sort of a step, which leaves the Keep::step_history fields alone.
+  void apply(const std::vector<std::size_t>& perm, bool step_start = false) {
     if (perm.size() != n_total()) throw std::logic_error("a permutation of the wrong length");
     tmp_.resize(n_total());
     for (Field& f : fields_) {
+      if (step_start && f.keep == Keep::step_history) continue;
       const long long n = (long long)f.values.size();
       Real* v = f.values.data();
       Real* t = tmp_.data();
-#pragma omp parallel for schedule(static)
-      for (long long i = 0; i < n; ++i) t[i] = v[perm[std::size_t(i)]];
-#pragma omp parallel for schedule(static)
-      for (long long i = 0; i < n; ++i) v[i] = t[i];
+#pragma omp parallel
+      {
+#pragma omp for schedule(static)
+        for (long long i = 0; i < n; ++i) t[i] = v[perm[std::size_t(i)]];
+#pragma omp for schedule(static)
+        for (long long i = 0; i < n; ++i) v[i] = t[i];
+      }
     }
     const long long n = (long long)n_;
     std::vector<std::uint32_t> ids(n_);

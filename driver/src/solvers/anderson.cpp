@@ -31,8 +31,9 @@
 #include <Eigen/Dense>
 
 #include "impsph/reduce.hpp"
-#include "solvers/block_ops.hpp"
+#include "impsph/sweep.hpp"
 #include "solvers/fixed_point.hpp"
+#include "solvers/history_passes.hpp"
 
 namespace impsph {
 
@@ -45,7 +46,7 @@ class Anderson final : public FixedPointSolver<Real> {
       : store_(store), k_(components), m_(depth), beta_(damping), gram_(depth, depth) {
     auto alloc = [&](const std::string& name) {
       std::vector<FieldId> b;
-      for (int c = 0; c < k_; ++c) b.push_back(store.add("anderson." + name + "." + std::to_string(c), Keep::scratch));
+      for (int c = 0; c < k_; ++c) b.push_back(store.add("anderson." + name + "." + std::to_string(c), Keep::step_history));
       return b;
     };
     for (int j = 0; j < m_; ++j) dF_.push_back(alloc("dF" + std::to_string(j)));
@@ -165,35 +166,21 @@ class Anderson final : public FixedPointSolver<Real> {
     const auto dslot = ptrs(dF_[std::size_t(slot)]), eslot = ptrs(dE_[std::size_t(slot)]);
     std::vector<std::vector<Real*>> dcols;
     for (int j = 0; j < nc; ++j) dcols.push_back(ptrs(dF_[std::size_t(cols[std::size_t(j)])]));
+    const history::Passes<Real>& pass = history::passes<Real>();
     return reduce_in_chunks(
         z.n, std::vector<double>(std::size_t(nd), 0.0),
         [&](std::size_t i0, std::size_t i1, std::vector<double>& s) {
           const std::size_t len = i1 - i0;
           for (int c = 0; c < k_; ++c) {
             const std::size_t cc = std::size_t(c);
-            const Real* zc = z.c[cc];
-            const Real* gc = g.c[cc];
-            Real *fo = f[cc], *zo = zk[cc], *go = gp[cc], *df = dslot[cc], *de = eslot[cc];
-            const Real* fi = fp[cc];
-            const double wc = w[cc];
-#pragma omp simd
-            for (std::size_t i = i0; i < i1; ++i) {
-              const double zw = double(zc[i]) * wc, gw = double(gc[i]) * wc, fk = gw - zw;
-              if (push) {
-                const Real dfi = Real(fk - double(fi[i]));
-                df[i] = dfi;
-                de[i] = Real(double(Real(gw - double(go[i]))) - keep * double(dfi));
-              }
-              fo[i] = Real(fk);
-              go[i] = Real(gw);
-              zo[i] = Real(zw);
-            }
-            const Real* fc = fo + i0;
-            s[std::size_t(nd - 1)] += block_ops::dot(fc, fc, len);
+            Real *const fc = f[cc] + i0, *const df = dslot[cc] + i0;
+            pass.differences(z.c[cc] + i0, g.c[cc] + i0, fp[cc] + i0, gp[cc] + i0, fc, zk[cc] + i0, df,
+                             eslot[cc] + i0, w[cc], keep, push, len);
+            s[std::size_t(nd - 1)] += pass.dot(fc, fc, len);
             for (int j = 0; j < nc; ++j) {
               const Real* fj = dcols[std::size_t(j)][cc] + i0;
-              if (push) s[std::size_t(j)] += block_ops::dot(fj, dslot[cc] + i0, len);
-              s[std::size_t((push ? nc : 0) + j)] += block_ops::dot(fj, fc, len);
+              if (push) s[std::size_t(j)] += pass.dot(fj, df, len);
+              s[std::size_t((push ? nc : 0) + j)] += pass.dot(fj, fc, len);
             }
           }
         },
@@ -256,25 +243,18 @@ class Anderson final : public FixedPointSolver<Real> {
     const auto gp = ptrs(g_prev_), fp = ptrs(f_[cur_]);
     std::vector<std::vector<Real*>> de;
     for (int j = 0; j < nc; ++j) de.push_back(ptrs(dE_[std::size_t(cols[std::size_t(j)])]));
+    std::vector<std::vector<const Real*>> e(static_cast<std::size_t>(k_));  // component c's columns
+    for (int c = 0; c < k_; ++c)
+      for (int j = 0; j < nc; ++j) e[std::size_t(c)].push_back(de[std::size_t(j)][std::size_t(c)]);
+    const history::Passes<Real>& pass = history::passes<Real>();
     const std::size_t n = z.n;
     const long long nchunks = (long long)((n + reduction_chunk - 1) / reduction_chunk);
 #pragma omp parallel for schedule(static)
     for (long long ch = 0; ch < nchunks; ++ch) {
-      const std::size_t i0 = std::size_t(ch) * reduction_chunk, len = std::min(n, i0 + reduction_chunk) - i0;
-      double v[reduction_chunk];
+      const std::size_t i0 = std::size_t(ch) * reduction_chunk, i1 = std::min(n, i0 + reduction_chunk);
       for (int c = 0; c < k_; ++c) {
-        const Real* g = gp[std::size_t(c)] + i0;
-        const Real* f = fp[std::size_t(c)] + i0;
-        for (std::size_t i = 0; i < len; ++i) v[i] = double(g[i]) - keep * double(f[i]);
-        for (int j = 0; j < nc; ++j) {
-          const Real* dej = de[std::size_t(j)][std::size_t(c)] + i0;
-          const double gj = gamma[std::size_t(j)];
-#pragma omp simd
-          for (std::size_t i = 0; i < len; ++i) v[i] -= gj * double(dej[i]);
-        }
-        Real* out = z.c[std::size_t(c)] + i0;
-        const double inv_w = 1.0 / w[std::size_t(c)];
-        for (std::size_t i = 0; i < len; ++i) out[i] = Real(v[i] * inv_w);
+        const std::size_t cc = std::size_t(c);
+        pass.combination(gp[cc], fp[cc], keep, e[cc].data(), gamma.data(), nc, 1.0 / w[cc], z.c[cc], i0, i1);
       }
     }
   }
@@ -325,6 +305,21 @@ std::unique_ptr<FixedPointSolver<Real>> make_anderson(const SolverSettings& s, F
                                                       int components) {
   return std::make_unique<Anderson<Real>>(store, components, s.anderson_depth, s.anderson_damping);
 }
+
+namespace history {
+template <class Real>
+const Passes<Real>& passes() {
+  switch (simd_arch_id()) {
+#if defined(__x86_64__) || defined(_M_X64)
+    case SimdArchId::avx512: return passes_for<Real>(xsimd::avx512bw{});
+    case SimdArchId::avx2: return passes_for<Real>(xsimd::fma3<xsimd::avx2>{});
+    default: return passes_for<Real>(xsimd::sse2{});
+#else
+    default: return passes_for<Real>(xsimd::default_arch{});
+#endif
+  }
+}
+}  // namespace history
 
 template std::unique_ptr<FixedPointSolver<float>> make_anderson(const SolverSettings&, FieldStore<float>&, int);
 template std::unique_ptr<FixedPointSolver<double>> make_anderson(const SolverSettings&, FieldStore<double>&, int);
