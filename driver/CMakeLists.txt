@@ -9,12 +9,14 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 # and its registry line (docs/architecture.md), with nothing to list here.
 file(GLOB_RECURSE impsph_driver_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 list(REMOVE_ITEM impsph_driver_sources ${CMAKE_CURRENT_SOURCE_DIR}/src/app/main.cpp
+                                        ${CMAKE_CURRENT_SOURCE_DIR}/src/integrators/imp_passes.cpp
                                         ${CMAKE_CURRENT_SOURCE_DIR}/src/solvers/history_passes.cpp)
 list(SORT impsph_driver_sources)
 add_library(impsph_driver STATIC ${impsph_driver_sources})
 target_include_directories(impsph_driver PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
-# Anderson's history passes, once per SIMD arch (as the kernels' sweeps): cmake/impsphSimd.cmake.
-impsph_add_simd_sources(impsph_driver src/solvers/history_passes.cpp)
+# The IMP's residual pass and Anderson's history passes, once per SIMD arch (as the kernels'
+# sweeps): cmake/impsphSimd.cmake.
+impsph_add_simd_sources(impsph_driver src/integrators/imp_passes.cpp src/solvers/history_passes.cpp)
 target_link_libraries(impsph_driver PUBLIC impsph::kernels fmt::fmt nlohmann_json::nlohmann_json Eigen3::Eigen
                                     CLI11::CLI11)
 if(IMPSPH_MPI)

@@ -19,6 +19,8 @@
 
 #include <xsimd/xsimd.hpp>
 
+#include "impsph/sweep.hpp"
+#include "integrators/imp_passes.hpp"
 #include "integrators/integrator.hpp"
 #include "model/midpoint.hpp"
 
@@ -198,55 +200,6 @@ class ImpIntegrator final : public Integrator<typename M::real_type, M::dim> {
     return all_of(Rule::defined(rho, rho1));
   }
 
-  struct ResidualFields {
-    std::array<Real*, Dim> grad, a_star, a;
-    std::array<const Real*, Dim> u_mid;
-    const Real *div, *rho_mid, *vol, *p_mid, *m;
-    Real *d_star, *d, *resid;
-  };
-
-  // Particles [i0, i1) of one chunk: the rates, the residuals, and into s the sums of the kinetic
-  // and compression powers, of the power residual's terms and of the non-finite residuals. The
-  // terms come from a loop that vectorises; their sums are then added in index order, as
-  // deterministic_sums would.
-  static void residual_terms(const ResidualFields& fields, double wa, double wd, std::size_t i0, std::size_t i1,
-                             std::array<double, 4>& s) {
-    const std::size_t len = i1 - i0;
-    const Real *const div = fields.div + i0, *const rho = fields.rho_mid + i0, *const vol = fields.vol + i0;
-    const Real *const p = fields.p_mid + i0, *const m = fields.m + i0, *const d = fields.d + i0;
-    Real *const d_star = fields.d_star + i0, *const resid = fields.resid + i0;
-    // Axis by axis, every loop over the chunk's particles (loops that vectorise): grad p . u,
-    // the squared residual and u . (a* - a), each summed over the axes in axis order.
-    double gu[reduction_chunk], r2[reduction_chunk], ua[reduction_chunk], t[4][reduction_chunk];
-    std::fill(gu, gu + len, 0.0);
-    std::fill(r2, r2 + len, 0.0);
-    std::fill(ua, ua + len, 0.0);
-    for (int k = 0; k < Dim; ++k) {
-      const Real *const g = fields.grad[k] + i0, *const a = fields.a[k] + i0, *const u = fields.u_mid[k] + i0;
-      Real* const a_star = fields.a_star[k] + i0;
-      for (std::size_t q = 0; q < len; ++q) a_star[q] = M::acceleration(g[q], rho[q]);
-      for (std::size_t q = 0; q < len; ++q) {
-        const double da = double(a_star[q]) - double(a[q]);
-        gu[q] += double(g[q]) * double(u[q]);
-        r2[q] += wa * wa * da * da;
-        ua[q] += double(u[q]) * da;
-      }
-    }
-    for (std::size_t q = 0; q < len; ++q) d_star[q] = M::density_rate(div[q], rho[q]);
-    for (std::size_t q = 0; q < len; ++q) {
-      const double dd = double(d_star[q]) - double(d[q]);
-      const Real r = Real(std::sqrt(r2[q] + wd * wd * dd * dd));
-      resid[q] = r;
-      const double rm = double(rho[q]);
-      t[0][q] = M::kinetic_power(gu[q], double(vol[q]));
-      t[1][q] = M::compression_power(double(div[q]), double(vol[q]), double(p[q]));
-      t[2][q] = double(m[q]) * (std::fabs(ua[q]) + std::fabs(double(p[q]) / (rm * rm) * dd));
-      t[3][q] = std::isfinite(r) ? 0.0 : 1.0;
-    }
-    for (std::size_t q = 0; q < len; ++q)
-      for (int k = 0; k < 4; ++k) s[std::size_t(k)] += t[k][q];
-  }
-
   // One pass after the sweep: the rates a*, d* of the mid state, its powers, and the residuals.
   ResidualStats rates_and_residuals(Particles<Real, Dim>& P, double dt, Powers& powers) {
     const double wa = dt / model_.sound_speed(), wd = dt / model_.reference_density();
@@ -255,10 +208,19 @@ class ImpIntegrator final : public Integrator<typename M::real_type, M::dim> {
     const auto u_mid = std::as_const(P)[u_mid_];
     const Real *div = P[div_], *rho_mid = P[rho_mid_], *vol = P[vol_], *p_mid = P[p_mid_], *m = P[P.m()];
     Real *d_star = P[d_star_], *d = P[d_], *resid = P[resid_];
-    const ResidualFields f{grad, a_star, a, u_mid, div, rho_mid, vol, p_mid, m, d_star, d, resid};
+    imp_passes::ResidualFields<Real, Dim> f;
+    for (int k = 0; k < Dim; ++k) {
+      f.grad[k] = grad[k];
+      f.a[k] = a[k];
+      f.u_mid[k] = u_mid[k];
+      f.a_star[k] = a_star[k];
+    }
+    f.div = div, f.rho_mid = rho_mid, f.vol = vol, f.p_mid = p_mid, f.m = m, f.d = d;
+    f.d_star = d_star, f.resid = resid;
+    const imp_passes::Passes<Real, Dim>& pass = imp_passes::passes<Real, Dim>();
     std::array<double, 4> sums = reduce_in_chunks(
         n, std::array<double, 4>{},
-        [&](std::size_t i0, std::size_t i1, std::array<double, 4>& s) { residual_terms(f, wa, wd, i0, i1, s); },
+        [&](std::size_t i0, std::size_t i1, std::array<double, 4>& s) { pass.residual_terms(f, wa, wd, i0, i1, s.data()); },
         [](std::array<double, 4>& total, const std::array<double, 4>& s) {
           for (std::size_t k = 0; k < 4; ++k) total[k] += s[k];
         });
@@ -308,6 +270,13 @@ class ImpIntegrator final : public Integrator<typename M::real_type, M::dim> {
 };
 
 }  // namespace
+
+namespace imp_passes {
+template <class Real, int Dim>
+const Passes<Real, Dim>& passes() {
+  return with_simd_arch([](auto arch) -> const Passes<Real, Dim>& { return passes_for<Real, Dim>(arch); });
+}
+}  // namespace imp_passes
 
 template <class Real, int Dim>
 std::unique_ptr<Integrator<Real, Dim>> make_imp(const std::string& rule, const IntegratorSpec& spec,

@@ -19,6 +19,7 @@
 #include "parallel/communicator.hpp"
 #include "impsph/wendland.hpp"
 #include "model/eos.hpp"
+#include "model/rates.hpp"
 #include "particles/neighbourhood.hpp"
 #include "particles/particles.hpp"
 
@@ -79,31 +80,20 @@ struct PressureModel {
     nb.sweep(kernel, x, u, vol, p, grad, div, n);
   }
 
-  // The rates from the operators at one particle: a = -<grad p>/rho (per axis), d = -rho <div u>.
-  template <class T>
-  static T acceleration(T grad_k, T rho) {
-    return -grad_k / rho;
-  }
-  template <class T>
-  static T density_rate(T div, T rho) {
-    return -rho * div;
-  }
+  // The rates and powers at particle i (model/rates.hpp).
   static void rates(const std::array<Real*, Dim>& grad, const Real* div, const Real* rho, std::size_t i,
                     const std::array<Real*, Dim>& a, Real* d) {
-    for (int k = 0; k < Dim; ++k) a[k][i] = acceleration(grad[k][i], rho[i]);
-    d[i] = density_rate(div[i], rho[i]);
+    for (int k = 0; k < Dim; ++k) a[k][i] = impsph::rates::acceleration(grad[k][i], rho[i]);
+    d[i] = impsph::rates::density_rate(div[i], rho[i]);
   }
 
-  // A particle's share of the kinetic and compression powers, -V <grad p>.u and -V p <div u>, in
-  // double from its values (grad_u = <grad p>.u).
-  static double kinetic_power(double grad_u, double vol) { return -vol * grad_u; }
-  static double compression_power(double div, double vol, double p) { return -vol * p * div; }
   static std::array<double, 2> powers(const std::array<Real*, Dim>& grad, const Real* div,
                                       const std::array<const Real*, Dim>& u, const Real* vol, const Real* p,
                                       std::size_t i) {
     double gu = 0;
     for (int k = 0; k < Dim; ++k) gu += double(grad[k][i]) * double(u[k][i]);
-    return {kinetic_power(gu, double(vol[i])), compression_power(double(div[i]), double(vol[i]), double(p[i]))};
+    return {impsph::rates::kinetic_power(gu, double(vol[i])),
+            impsph::rates::compression_power(double(div[i]), double(vol[i]), double(p[i]))};
   }
 
   Eos eos;

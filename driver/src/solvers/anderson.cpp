@@ -309,15 +309,7 @@ std::unique_ptr<FixedPointSolver<Real>> make_anderson(const SolverSettings& s, F
 namespace history {
 template <class Real>
 const Passes<Real>& passes() {
-  switch (simd_arch_id()) {
-#if defined(__x86_64__) || defined(_M_X64)
-    case SimdArchId::avx512: return passes_for<Real>(xsimd::avx512bw{});
-    case SimdArchId::avx2: return passes_for<Real>(xsimd::fma3<xsimd::avx2>{});
-    default: return passes_for<Real>(xsimd::sse2{});
-#else
-    default: return passes_for<Real>(xsimd::default_arch{});
-#endif
-  }
+  return with_simd_arch([](auto arch) -> const Passes<Real>& { return passes_for<Real>(arch); });
 }
 }  // namespace history
 

@@ -67,6 +67,21 @@ namespace impsph {
 enum class SimdArchId { avx512, avx2, sse2, generic };
 SimdArchId simd_arch_id();
 
+// f(arch) with the xsimd arch tag of simd_arch_id(): how code compiled once per arch (a file added
+// with impsph_add_simd_sources()) is picked at run time.
+template <class F>
+decltype(auto) with_simd_arch(F&& f) {
+  switch (simd_arch_id()) {
+#if defined(__x86_64__) || defined(_M_X64)
+    case SimdArchId::avx512: return f(xsimd::avx512bw{});
+    case SimdArchId::avx2: return f(xsimd::fma3<xsimd::avx2>{});
+    default: return f(xsimd::sse2{});
+#else
+    default: return f(xsimd::default_arch{});
+#endif
+  }
+}
+
 template <class Real, int Dim, class Kernel, class Evaluator>
 void sweep(ScalarPath, const CellList<Real, Dim>& cells, const Kernel& kernel, const PositionArrays<Real, Dim>& x,
            const Evaluator& ev) {
@@ -79,16 +94,7 @@ void sweep(SimdPath, const CellList<Real, Dim>& cells, const Kernel& kernel, con
   if (cells.n_owned() == 0) return;
   // Fewer particles than one batch: the scalar path (a window cannot fit).
   if (cells.n_total() < simd_width<Real>()) return traverse<ScalarPolicy<Real>>(cells, kernel, x, ev);
-  const SimdSweep s;
-  switch (simd_arch_id()) {
-#if defined(__x86_64__) || defined(_M_X64)
-    case SimdArchId::avx512: return s(xsimd::avx512bw{}, cells, kernel, x, ev);
-    case SimdArchId::avx2: return s(xsimd::fma3<xsimd::avx2>{}, cells, kernel, x, ev);
-    default: return s(xsimd::sse2{}, cells, kernel, x, ev);
-#else
-    default: return s(xsimd::default_arch{}, cells, kernel, x, ev);
-#endif
-  }
+  with_simd_arch([&](auto arch) { SimdSweep{}(arch, cells, kernel, x, ev); });
 }
 
 }  // namespace impsph
