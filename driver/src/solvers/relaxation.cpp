@@ -26,10 +26,11 @@ class RelaxationSolver final : public FixedPointSolver<Real> {
     prev_ = residual;
     const Real f = Real(f_), keep = Real(1) - f;
     const long long n = (long long)z.n;
+#pragma omp parallel
     for (std::size_t c = 0; c < z.c.size(); ++c) {
       Real* zc = z.c[c];
       const Real* gc = g.c[c];
-#pragma omp parallel for schedule(static)
+#pragma omp for schedule(static) nowait
       for (long long i = 0; i < n; ++i) zc[i] = f * zc[i] + keep * gc[i];
     }
     return false;
