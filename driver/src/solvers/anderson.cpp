@@ -179,8 +179,14 @@ class Anderson final : public FixedPointSolver<Real> {
             s[std::size_t(nd - 1)] += pass.dot(fc, fc, len);
             for (int j = 0; j < nc; ++j) {
               const Real* fj = dcols[std::size_t(j)][cc] + i0;
-              if (push) s[std::size_t(j)] += pass.dot(fj, df, len);
-              s[std::size_t((push ? nc : 0) + j)] += pass.dot(fj, fc, len);
+              if (push) {
+                double with_new, with_f;
+                pass.dot2(fj, df, fc, len, &with_new, &with_f);
+                s[std::size_t(j)] += with_new;
+                s[std::size_t(nc + j)] += with_f;
+              } else {
+                s[std::size_t(j)] += pass.dot(fj, fc, len);
+              }
             }
           }
         },

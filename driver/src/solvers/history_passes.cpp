@@ -1,6 +1,7 @@
 // The history passes for one arch: compiled once per arch with its flags (impsph_add_simd_sources
 // in driver/CMakeLists.txt), IMPSPH_SIMD_ARCH naming it. Plain loops, which the compiler
-// vectorises for that arch; nothing here is shared with other translation units but the table.
+// vectorises for that arch, and the dot products on xsimd batches of that arch; nothing here is
+// shared with other translation units but the table.
 #include <cstddef>
 
 #include <xsimd/xsimd.hpp>
@@ -35,13 +36,43 @@ struct ArchPasses {
     }
   }
 
-  static double dot(const Real* __restrict a, const Real* __restrict b, std::size_t n) {
-    double s[8] = {};
+  // a . b_m for M vectors b_m at once, each with block_ops::dot's association: lane l of the
+  // eight partial sums takes the elements l, l + 8, ...; they are combined pairwise. The eight
+  // lanes are 8 / W double batches, so every arch adds the same numbers in the same order; the
+  // M chains of additions are independent (one alone waits on its adds).
+  template <int M>
+  static void dots(const Real* __restrict a, const Real* const (&b)[M], std::size_t n, double (&out)[M]) {
+    using D = xsimd::batch<double, Arch>;
+    constexpr std::size_t W = D::size, K = 8 / W;
+    static_assert(W <= 8 && 8 % W == 0, "eight partial sums in whole batches");
+    D s[M][K];
+    for (int m = 0; m < M; ++m)
+      for (std::size_t k = 0; k < K; ++k) s[m][k] = D(0.0);
     std::size_t i = 0;
     for (; i + 8 <= n; i += 8)
-      for (int l = 0; l < 8; ++l) s[l] += double(a[i + l]) * double(b[i + l]);
-    for (int l = 0; i < n; ++i, ++l) s[l] += double(a[i]) * double(b[i]);
-    return ((s[0] + s[1]) + (s[2] + s[3])) + ((s[4] + s[5]) + (s[6] + s[7]));
+      for (std::size_t k = 0; k < K; ++k) {
+        const D x = D::load_unaligned(a + i + k * W);
+        for (int m = 0; m < M; ++m) s[m][k] += x * D::load_unaligned(b[m] + i + k * W);
+      }
+    for (int m = 0; m < M; ++m) {
+      alignas(64) double p[8];
+      for (std::size_t k = 0; k < K; ++k) s[m][k].store_aligned(p + k * W);
+      for (std::size_t j = i, l = 0; j < n; ++j, ++l) p[l] += double(a[j]) * double(b[m][j]);
+      out[m] = ((p[0] + p[1]) + (p[2] + p[3])) + ((p[4] + p[5]) + (p[6] + p[7]));
+    }
+  }
+  static double dot(const Real* a, const Real* b, std::size_t n) {
+    const Real* const bs[1] = {b};
+    double r[1];
+    dots<1>(a, bs, n, r);
+    return r[0];
+  }
+  static void dot2(const Real* a, const Real* b, const Real* c, std::size_t n, double* ab, double* ac) {
+    const Real* const bs[2] = {b, c};
+    double r[2];
+    dots<2>(a, bs, n, r);
+    *ab = r[0];
+    *ac = r[1];
   }
 
   static void combination(const Real* __restrict g, const Real* __restrict f, double keep, const Real* const* e,
@@ -60,7 +91,7 @@ struct ArchPasses {
     }
   }
 
-  static constexpr Passes<Real> table{&differences, &dot, &combination};
+  static constexpr Passes<Real> table{&differences, &dot, &dot2, &combination};
 };
 
 template <class Real, class Arch>

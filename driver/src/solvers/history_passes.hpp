@@ -18,6 +18,8 @@ struct Passes {
                       Real* de, double w, double keep, bool push, std::size_t len);
   // a . b in double.
   double (*dot)(const Real* a, const Real* b, std::size_t n);
+  // a . b and a . c in one pass over a (each as dot() gives it).
+  void (*dot2)(const Real* a, const Real* b, const Real* c, std::size_t n, double* ab, double* ac);
   // out = (g - keep f - sum_j gamma_j e_j) / w over [i0, i1), e_j in order (whole arrays).
   void (*combination)(const Real* g, const Real* f, double keep, const Real* const* e, const double* gamma, int m,
                       double inv_w, Real* out, std::size_t i0, std::size_t i1);
