@@ -82,7 +82,17 @@ struct ArchPasses {
     for (; i0 < i1; i0 += reduction_chunk) {
       const std::size_t n = i1 - i0 < reduction_chunk ? i1 - i0 : reduction_chunk;
       for (std::size_t i = 0; i < n; ++i) v[i] = double(g[i0 + i]) - keep * double(f[i0 + i]);
-      for (int j = 0; j < m; ++j) {
+      // Four columns a loop (subtracted in column order, as one at a time would): four streams
+      // read together, v loaded and stored once for the four.
+      int j = 0;
+      for (; j + 4 <= m; j += 4) {
+        const Real *__restrict e0 = e[j] + i0, *__restrict e1 = e[j + 1] + i0, *__restrict e2 = e[j + 2] + i0,
+                   *__restrict e3 = e[j + 3] + i0;
+        const double g0 = gamma[j], g1 = gamma[j + 1], g2 = gamma[j + 2], g3 = gamma[j + 3];
+        for (std::size_t i = 0; i < n; ++i)
+          v[i] = (((v[i] - g0 * double(e0[i])) - g1 * double(e1[i])) - g2 * double(e2[i])) - g3 * double(e3[i]);
+      }
+      for (; j < m; ++j) {
         const Real* __restrict ej = e[j] + i0;
         const double gj = gamma[j];
         for (std::size_t i = 0; i < n; ++i) v[i] -= gj * double(ej[i]);
