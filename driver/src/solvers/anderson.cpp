@@ -177,7 +177,19 @@ class Anderson final : public FixedPointSolver<Real> {
             pass.differences(z.c[cc] + i0, g.c[cc] + i0, fp[cc] + i0, gp[cc] + i0, fc, zk[cc] + i0, df,
                              eslot[cc] + i0, w[cc], keep, push, len);
             s[std::size_t(nd - 1)] += pass.dot(fc, fc, len);
-            for (int j = 0; j < nc; ++j) {
+            int j = 0;
+            if (push)
+              for (; j + 4 <= nc; j += 4) {  // four columns a pass
+                const Real* c4[4];
+                double with_new[4], with_f[4];
+                for (int q = 0; q < 4; ++q) c4[q] = dcols[std::size_t(j + q)][cc] + i0;
+                pass.column_dots4(c4, df, fc, len, with_new, with_f);
+                for (int q = 0; q < 4; ++q) {
+                  s[std::size_t(j + q)] += with_new[q];
+                  s[std::size_t(nc + j + q)] += with_f[q];
+                }
+              }
+            for (; j < nc; ++j) {
               const Real* fj = dcols[std::size_t(j)][cc] + i0;
               if (push) {
                 double with_new, with_f;

@@ -61,6 +61,45 @@ struct ArchPasses {
       out[m] = ((p[0] + p[1]) + (p[2] + p[3])) + ((p[4] + p[5]) + (p[6] + p[7]));
     }
   }
+  // c_q . df and c_q . f for Q columns c_q at once (each as dot() gives it): Q + 2 streams read
+  // together, 2 Q chains of additions.
+  template <int Q>
+  static void column_dots(const Real* const* c, const Real* __restrict df, const Real* __restrict f, std::size_t n,
+                          double* with_new, double* with_f) {
+    using D = xsimd::batch<double, Arch>;
+    constexpr std::size_t W = D::size, K = 8 / W;
+    D s[Q][K], t[Q][K];
+    for (int q = 0; q < Q; ++q)
+      for (std::size_t k = 0; k < K; ++k) s[q][k] = t[q][k] = D(0.0);
+    std::size_t i = 0;
+    for (; i + 8 <= n; i += 8)
+      for (std::size_t k = 0; k < K; ++k) {
+        const D dn = D::load_unaligned(df + i + k * W), fk = D::load_unaligned(f + i + k * W);
+        for (int q = 0; q < Q; ++q) {
+          const D x = D::load_unaligned(c[q] + i + k * W);
+          s[q][k] += x * dn;
+          t[q][k] += x * fk;
+        }
+      }
+    for (int q = 0; q < Q; ++q) {
+      alignas(64) double p[8], r[8];
+      for (std::size_t k = 0; k < K; ++k) {
+        s[q][k].store_aligned(p + k * W);
+        t[q][k].store_aligned(r + k * W);
+      }
+      for (std::size_t j = i, l = 0; j < n; ++j, ++l) {
+        p[l] += double(c[q][j]) * double(df[j]);
+        r[l] += double(c[q][j]) * double(f[j]);
+      }
+      with_new[q] = ((p[0] + p[1]) + (p[2] + p[3])) + ((p[4] + p[5]) + (p[6] + p[7]));
+      with_f[q] = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]));
+    }
+  }
+  static void column_dots4(const Real* const* c, const Real* df, const Real* f, std::size_t n, double* with_new,
+                           double* with_f) {
+    column_dots<4>(c, df, f, n, with_new, with_f);
+  }
+
   static double dot(const Real* a, const Real* b, std::size_t n) {
     const Real* const bs[1] = {b};
     double r[1];
@@ -101,7 +140,7 @@ struct ArchPasses {
     }
   }
 
-  static constexpr Passes<Real> table{&differences, &dot, &dot2, &combination};
+  static constexpr Passes<Real> table{&differences, &dot, &dot2, &column_dots4, &combination};
 };
 
 template <class Real, class Arch>

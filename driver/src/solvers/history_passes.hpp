@@ -20,6 +20,9 @@ struct Passes {
   double (*dot)(const Real* a, const Real* b, std::size_t n);
   // a . b and a . c in one pass over a (each as dot() gives it).
   void (*dot2)(const Real* a, const Real* b, const Real* c, std::size_t n, double* ab, double* ac);
+  // c_q . df and c_q . f for the four columns c[0..4) in one pass (each as dot() gives it).
+  void (*column_dots4)(const Real* const* c, const Real* df, const Real* f, std::size_t n, double* with_new,
+                       double* with_f);
   // out = (g - keep f - sum_j gamma_j e_j) / w over [i0, i1), e_j in order (whole arrays).
   void (*combination)(const Real* g, const Real* f, double keep, const Real* const* e, const double* gamma, int m,
                       double inv_w, Real* out, std::size_t i0, std::size_t i1);
