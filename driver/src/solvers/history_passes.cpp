@@ -114,6 +114,22 @@ struct ArchPasses {
     *ac = r[1];
   }
 
+  template <int Q>
+  static void subtract_columns(double* __restrict v, const Real* const* e, const double* gamma, std::size_t i0,
+                               std::size_t n) {
+    const Real* __restrict c[Q];
+    double g[Q];
+    for (int q = 0; q < Q; ++q) {
+      c[q] = e[q] + i0;
+      g[q] = gamma[q];
+    }
+    for (std::size_t i = 0; i < n; ++i) {
+      double x = v[i];
+      for (int q = 0; q < Q; ++q) x -= g[q] * double(c[q][i]);
+      v[i] = x;
+    }
+  }
+
   static void combination(const Real* __restrict g, const Real* __restrict f, double keep, const Real* const* e,
                           const double* gamma, int m, double inv_w, Real* __restrict out, std::size_t i0,
                           std::size_t i1) {
@@ -121,21 +137,12 @@ struct ArchPasses {
     for (; i0 < i1; i0 += reduction_chunk) {
       const std::size_t n = i1 - i0 < reduction_chunk ? i1 - i0 : reduction_chunk;
       for (std::size_t i = 0; i < n; ++i) v[i] = double(g[i0 + i]) - keep * double(f[i0 + i]);
-      // Four columns a loop (subtracted in column order, as one at a time would): four streams
-      // read together, v loaded and stored once for the four.
+      // Eight, then four columns a loop (subtracted in column order, as one at a time would):
+      // the streams read together, v loaded and stored once for all of them.
       int j = 0;
-      for (; j + 4 <= m; j += 4) {
-        const Real *__restrict e0 = e[j] + i0, *__restrict e1 = e[j + 1] + i0, *__restrict e2 = e[j + 2] + i0,
-                   *__restrict e3 = e[j + 3] + i0;
-        const double g0 = gamma[j], g1 = gamma[j + 1], g2 = gamma[j + 2], g3 = gamma[j + 3];
-        for (std::size_t i = 0; i < n; ++i)
-          v[i] = (((v[i] - g0 * double(e0[i])) - g1 * double(e1[i])) - g2 * double(e2[i])) - g3 * double(e3[i]);
-      }
-      for (; j < m; ++j) {
-        const Real* __restrict ej = e[j] + i0;
-        const double gj = gamma[j];
-        for (std::size_t i = 0; i < n; ++i) v[i] -= gj * double(ej[i]);
-      }
+      for (; j + 8 <= m; j += 8) subtract_columns<8>(v, e + j, gamma + j, i0, n);
+      for (; j + 4 <= m; j += 4) subtract_columns<4>(v, e + j, gamma + j, i0, n);
+      for (; j < m; ++j) subtract_columns<1>(v, e + j, gamma + j, i0, n);
       for (std::size_t i = 0; i < n; ++i) out[i0 + i] = Real(v[i] * inv_w);
     }
   }
