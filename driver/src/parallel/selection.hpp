@@ -40,7 +40,6 @@ std::optional<KthAndMax<Real>> radix_select(const Real* v, std::size_t n, std::s
   // with the sign bit clear sorts above +inf and is caught by the comparison below).
   Key prefix = 0, prefix_mask = 0;
   Key largest = 0;
-  bool bad = false;
   const int threads = omp_get_max_threads();
   std::vector<std::size_t> hist(std::size_t(threads) * bins);
   for (int shift = key_bits - digit_bits; shift > -digit_bits; shift -= digit_bits) {
@@ -64,9 +63,8 @@ std::optional<KthAndMax<Real>> radix_select(const Real* v, std::size_t n, std::s
       }
     }
     if (first) {
-      if (any_bad) bad = true;
+      if (any_bad) return std::nullopt;
       largest = big;
-      if (bad) return std::nullopt;
     }
     std::size_t below = 0, d = 0;
     for (;; ++d) {
