@@ -6,7 +6,7 @@
 
 #include "common.hpp"
 #include "impsph/operators.hpp"
-#include "impsph/sweep.hpp"
+#include "impsph/simd_arch.hpp"
 
 namespace impsph::bench {
 
@@ -20,15 +20,7 @@ constexpr int chains = 12;
 
 template <class Real>
 double run_peak(long n) {
-  switch (simd_arch_id()) {
-#if defined(__x86_64__) || defined(_M_X64)
-    case SimdArchId::avx512: return peak_fma<xsimd::avx512bw, Real>(n);
-    case SimdArchId::avx2: return peak_fma<xsimd::fma3<xsimd::avx2>, Real>(n);
-    default: return peak_fma<xsimd::sse2, Real>(n);
-#else
-    default: return peak_fma<xsimd::default_arch, Real>(n);
-#endif
-  }
+  return with_simd_arch([n](auto arch) { return peak_fma<decltype(arch), Real>(n); });
 }
 
 template <class Real>

@@ -19,7 +19,6 @@
 
 #include <xsimd/xsimd.hpp>
 
-#include "impsph/sweep.hpp"
 #include "integrators/imp_passes.hpp"
 #include "integrators/integrator.hpp"
 #include "model/midpoint.hpp"
@@ -204,19 +203,10 @@ class ImpIntegrator final : public Integrator<typename M::real_type, M::dim> {
   ResidualStats rates_and_residuals(Particles<Real, Dim>& P, double dt, Powers& powers) {
     const double wa = dt / model_.sound_speed(), wd = dt / model_.reference_density();
     const std::size_t n = P.size();
-    const auto grad = P[grad_], a_star = P[a_star_], a = P[a_];
-    const auto u_mid = std::as_const(P)[u_mid_];
-    const Real *div = P[div_], *rho_mid = P[rho_mid_], *vol = P[vol_], *p_mid = P[p_mid_], *m = P[P.m()];
-    Real *d_star = P[d_star_], *d = P[d_], *resid = P[resid_];
-    imp_passes::ResidualFields<Real, Dim> f;
-    for (int k = 0; k < Dim; ++k) {
-      f.grad[k] = grad[k];
-      f.a[k] = a[k];
-      f.u_mid[k] = u_mid[k];
-      f.a_star[k] = a_star[k];
-    }
-    f.div = div, f.rho_mid = rho_mid, f.vol = vol, f.p_mid = p_mid, f.m = m, f.d = d;
-    f.d_star = d_star, f.resid = resid;
+    const auto& C = P;
+    const imp_passes::ResidualFields<Real, Dim> f{C[grad_],    C[a_],   C[u_mid_],  P[a_star_], C[div_],
+                                                  C[rho_mid_], C[vol_], C[p_mid_],  C[P.m()],   C[d_],
+                                                  P[d_star_],  P[resid_]};
     const imp_passes::Passes<Real, Dim>& pass = imp_passes::passes<Real, Dim>();
     std::array<double, 4> sums = reduce_in_chunks(
         n, std::array<double, 4>{},
@@ -230,7 +220,7 @@ class ImpIntegrator final : public Integrator<typename M::real_type, M::dim> {
     ResidualStats r;
     r.power = dt * sums[2] / energy_scale_;
     // The residuals are scratch of this iteration: select in place (distributed: over all ranks).
-    const Quantile q = quantile_and_max(P.comm(), resid, n, 0.95);
+    const Quantile q = quantile_and_max(P.comm(), f.resid, n, 0.95);
     if (q.empty) return r;
     r.p95 = q.value;
     r.max = q.max;
@@ -270,13 +260,6 @@ class ImpIntegrator final : public Integrator<typename M::real_type, M::dim> {
 };
 
 }  // namespace
-
-namespace imp_passes {
-template <class Real, int Dim>
-const Passes<Real, Dim>& passes() {
-  return with_simd_arch([](auto arch) -> const Passes<Real, Dim>& { return passes_for<Real, Dim>(arch); });
-}
-}  // namespace imp_passes
 
 template <class Real, int Dim>
 std::unique_ptr<Integrator<Real, Dim>> make_imp(const std::string& rule, const IntegratorSpec& spec,

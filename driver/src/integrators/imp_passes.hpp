@@ -7,6 +7,8 @@
 #include <array>
 #include <cstddef>
 
+#include "impsph/simd_arch.hpp"
+
 namespace impsph::imp_passes {
 
 template <class Real, int Dim>
@@ -27,12 +29,14 @@ struct Passes {
                          double* s);
 };
 
-// The passes for the arch the sweeps dispatch to now.
-template <class Real, int Dim>
-const Passes<Real, Dim>& passes();
-
 // One arch's table (imp_passes.cpp, compiled for that arch).
 template <class Real, int Dim, class Arch>
 const Passes<Real, Dim>& passes_for(Arch);
+
+// The passes for the arch the sweeps dispatch to now.
+template <class Real, int Dim>
+const Passes<Real, Dim>& passes() {
+  return with_simd_arch([](auto arch) -> const Passes<Real, Dim>& { return passes_for<Real, Dim>(arch); });
+}
 
 }  // namespace impsph::imp_passes

@@ -31,7 +31,6 @@
 #include <Eigen/Dense>
 
 #include "impsph/reduce.hpp"
-#include "impsph/sweep.hpp"
 #include "solvers/fixed_point.hpp"
 #include "solvers/history_passes.hpp"
 
@@ -154,8 +153,8 @@ class Anderson final : public FixedPointSolver<Real> {
   // Writes f_k, z_k (weighted) into buffer cur_, G_k into g_prev_ and, if push, the difference
   // column of ring slot `slot` (from buffer prev and the previous G); returns
   // dots = [dF_j . dF_slot (if push), dF_j . f (j in cols), f . f], summed block by block in a
-  // fixed order (thread-count independent); within a block one column at a time, so every inner
-  // loop is a plain dot product the compiler vectorises.
+  // fixed order (thread-count independent); within a block, the history passes' dots() take
+  // four columns at a time.
   std::vector<double> first_pass(const Block<Real>& z, const Block<Real>& g, int prev, bool push, int slot,
                                  const std::vector<int>& cols) const {
     const std::vector<double>& w = problem_.weights;
@@ -171,35 +170,25 @@ class Anderson final : public FixedPointSolver<Real> {
         z.n, std::vector<double>(std::size_t(nd), 0.0),
         [&](std::size_t i0, std::size_t i1, std::vector<double>& s) {
           const std::size_t len = i1 - i0;
-          for (int c = 0; c < k_; ++c) {
-            const std::size_t cc = std::size_t(c);
-            Real *const fc = f[cc] + i0, *const df = dslot[cc] + i0;
-            pass.differences(z.c[cc] + i0, g.c[cc] + i0, fp[cc] + i0, gp[cc] + i0, fc, zk[cc] + i0, df,
-                             eslot[cc] + i0, w[cc], keep, push, len);
-            s[std::size_t(nd - 1)] += pass.dot(fc, fc, len);
-            int j = 0;
-            if (push)
-              for (; j + 4 <= nc; j += 4) {  // four columns a pass
-                const Real* c4[4];
-                double with_new[4], with_f[4];
-                for (int q = 0; q < 4; ++q) c4[q] = dcols[std::size_t(j + q)][cc] + i0;
-                pass.column_dots4(c4, df, fc, len, with_new, with_f);
-                for (int q = 0; q < 4; ++q) {
-                  s[std::size_t(j + q)] += with_new[q];
-                  s[std::size_t(nc + j + q)] += with_f[q];
-                }
-              }
-            for (; j < nc; ++j) {
-              const Real* fj = dcols[std::size_t(j)][cc] + i0;
-              if (push) {
-                double with_new, with_f;
-                pass.dot2(fj, df, fc, len, &with_new, &with_f);
-                s[std::size_t(j)] += with_new;
-                s[std::size_t(nc + j)] += with_f;
-              } else {
-                s[std::size_t(j)] += pass.dot(fj, fc, len);
-              }
+          std::vector<const Real*> c(static_cast<std::size_t>(nc));
+          std::vector<double> out(static_cast<std::size_t>(2 * nc));
+          for (int k = 0; k < k_; ++k) {
+            const std::size_t kk = std::size_t(k);
+            Real *const fk = f[kk] + i0, *const df = dslot[kk] + i0;
+            pass.differences(z.c[kk] + i0, g.c[kk] + i0, fp[kk] + i0, gp[kk] + i0, fk, zk[kk] + i0, df,
+                             eslot[kk] + i0, w[kk], keep, push, len);
+            // Every column against dF_slot (with push) and f, then f against itself.
+            for (int j = 0; j < nc; ++j) c[std::size_t(j)] = dcols[std::size_t(j)][kk] + i0;
+            const Real* const against[2] = {fk, df};
+            const int nv = push ? 2 : 1;
+            pass.dots(c.data(), nc, against, nv, len, out.data());
+            for (int j = 0; j < nc; ++j) {
+              s[std::size_t((push ? nc : 0) + j)] += out[std::size_t(j)];
+              if (push) s[std::size_t(j)] += out[std::size_t(nc + j)];
             }
+            double ff;
+            pass.dots(&against[0], 1, &against[0], 1, len, &ff);
+            s[std::size_t(nd - 1)] += ff;
           }
         },
         [](std::vector<double>& total, const std::vector<double>& s) {
@@ -323,13 +312,6 @@ std::unique_ptr<FixedPointSolver<Real>> make_anderson(const SolverSettings& s, F
                                                       int components) {
   return std::make_unique<Anderson<Real>>(store, components, s.anderson_depth, s.anderson_damping);
 }
-
-namespace history {
-template <class Real>
-const Passes<Real>& passes() {
-  return with_simd_arch([](auto arch) -> const Passes<Real>& { return passes_for<Real>(arch); });
-}
-}  // namespace history
 
 template std::unique_ptr<FixedPointSolver<float>> make_anderson(const SolverSettings&, FieldStore<float>&, int);
 template std::unique_ptr<FixedPointSolver<double>> make_anderson(const SolverSettings&, FieldStore<double>&, int);

@@ -1,38 +1,35 @@
 #pragma once
 // Passes over the K flat arrays of an iterate that the solvers share: dot products with an
 // association fixed in the source, summed in fixed chunks (the result depends on neither the
-// thread count nor the build), and weighted norms.
+// thread count nor the build), and linear combinations.
 #include <algorithm>
 #include <cstddef>
 #include <vector>
 
 #include "impsph/reduce.hpp"
 #include "solvers/fixed_point.hpp"
+#include "solvers/history_passes.hpp"
 
 namespace impsph::block_ops {
 
-// Eight interleaved partial sums combined pairwise: an association fixed in the source, which
-// the compiler vectorises without changing (an omp simd reduction lets every build choose its
-// own, and the sanitizer build chose differently from Release).
-template <class Real>
-double dot(const Real* a, const Real* b, std::size_t n) {
-  double s[8] = {};
-  std::size_t i = 0;
-  for (; i + 8 <= n; i += 8)
-    for (int l = 0; l < 8; ++l) s[l] += double(a[i + l]) * double(b[i + l]);
-  for (int l = 0; i < n; ++i, ++l) s[l] += double(a[i]) * double(b[i]);
-  return ((s[0] + s[1]) + (s[2] + s[3])) + ((s[4] + s[5]) + (s[6] + s[7]));
-}
-
-// d_j = sum over components and particles of a_j . b, for every a_j in as: one pass.
+// d_j = sum over components and particles of a_j . b, for every a_j in as: one pass, the dot
+// products of the history passes (solvers/history_passes.hpp: eight interleaved partial sums in a
+// fixed association, on the dispatched arch) within each chunk.
 template <class Real>
 std::vector<double> dots(const std::vector<std::vector<Real*>>& as, const std::vector<Real*>& b, std::size_t n) {
   const std::size_t na = as.size(), k = b.size();
+  const history::Passes<Real>& pass = history::passes<Real>();
   return reduce_in_chunks(
       n, std::vector<double>(na, 0.0),
       [&](std::size_t i0, std::size_t i1, std::vector<double>& s) {
-        for (std::size_t c = 0; c < k; ++c)
-          for (std::size_t j = 0; j < na; ++j) s[j] += dot(as[j][c] + i0, b[c] + i0, i1 - i0);
+        std::vector<const Real*> x(na);
+        std::vector<double> out(na);
+        for (std::size_t c = 0; c < k; ++c) {
+          for (std::size_t j = 0; j < na; ++j) x[j] = as[j][c] + i0;
+          const Real* const y = b[c] + i0;
+          pass.dots(x.data(), int(na), &y, 1, i1 - i0, out.data());
+          for (std::size_t j = 0; j < na; ++j) s[j] += out[j];
+        }
       },
       [](std::vector<double>& total, const std::vector<double>& s) {
         for (std::size_t j = 0; j < s.size(); ++j) total[j] += s[j];

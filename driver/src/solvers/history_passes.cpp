@@ -36,82 +36,48 @@ struct ArchPasses {
     }
   }
 
-  // a . b_m for M vectors b_m at once, each with block_ops::dot's association: lane l of the
-  // eight partial sums takes the elements l, l + 8, ...; they are combined pairwise. The eight
-  // lanes are 8 / W double batches, so every arch adds the same numbers in the same order; the
-  // M chains of additions are independent (one alone waits on its adds).
-  template <int M>
-  static void dots(const Real* __restrict a, const Real* const (&b)[M], std::size_t n, double (&out)[M]) {
+  // c_q . v_r for Q columns c_q and R vectors v_r at once (into out[r stride + q]), each in the
+  // fixed association: lane l of eight partial sums takes the elements l, l + 8, ..., and the
+  // lanes are combined pairwise. The eight lanes are 8 / W double batches, so every arch adds the
+  // same numbers in the same order; the Q R chains of additions are independent (one alone waits
+  // on its adds), and every stream is read once for all of them.
+  template <int Q, int R>
+  static void cross_dots(const Real* const* c, const Real* const* v, std::size_t n, double* out, int stride) {
     using D = xsimd::batch<double, Arch>;
     constexpr std::size_t W = D::size, K = 8 / W;
     static_assert(W <= 8 && 8 % W == 0, "eight partial sums in whole batches");
-    D s[M][K];
-    for (int m = 0; m < M; ++m)
-      for (std::size_t k = 0; k < K; ++k) s[m][k] = D(0.0);
-    std::size_t i = 0;
-    for (; i + 8 <= n; i += 8)
-      for (std::size_t k = 0; k < K; ++k) {
-        const D x = D::load_unaligned(a + i + k * W);
-        for (int m = 0; m < M; ++m) s[m][k] += x * D::load_unaligned(b[m] + i + k * W);
-      }
-    for (int m = 0; m < M; ++m) {
-      alignas(64) double p[8];
-      for (std::size_t k = 0; k < K; ++k) s[m][k].store_aligned(p + k * W);
-      for (std::size_t j = i, l = 0; j < n; ++j, ++l) p[l] += double(a[j]) * double(b[m][j]);
-      out[m] = ((p[0] + p[1]) + (p[2] + p[3])) + ((p[4] + p[5]) + (p[6] + p[7]));
-    }
-  }
-  // c_q . df and c_q . f for Q columns c_q at once (each as dot() gives it): Q + 2 streams read
-  // together, 2 Q chains of additions.
-  template <int Q>
-  static void column_dots(const Real* const* c, const Real* __restrict df, const Real* __restrict f, std::size_t n,
-                          double* with_new, double* with_f) {
-    using D = xsimd::batch<double, Arch>;
-    constexpr std::size_t W = D::size, K = 8 / W;
-    D s[Q][K], t[Q][K];
+    D s[Q][R][K];
     for (int q = 0; q < Q; ++q)
-      for (std::size_t k = 0; k < K; ++k) s[q][k] = t[q][k] = D(0.0);
+      for (int r = 0; r < R; ++r)
+        for (std::size_t k = 0; k < K; ++k) s[q][r][k] = D(0.0);
     std::size_t i = 0;
     for (; i + 8 <= n; i += 8)
       for (std::size_t k = 0; k < K; ++k) {
-        const D dn = D::load_unaligned(df + i + k * W), fk = D::load_unaligned(f + i + k * W);
+        D y[R];
+        for (int r = 0; r < R; ++r) y[r] = D::load_unaligned(v[r] + i + k * W);
         for (int q = 0; q < Q; ++q) {
           const D x = D::load_unaligned(c[q] + i + k * W);
-          s[q][k] += x * dn;
-          t[q][k] += x * fk;
+          for (int r = 0; r < R; ++r) s[q][r][k] += x * y[r];
         }
       }
-    for (int q = 0; q < Q; ++q) {
-      alignas(64) double p[8], r[8];
-      for (std::size_t k = 0; k < K; ++k) {
-        s[q][k].store_aligned(p + k * W);
-        t[q][k].store_aligned(r + k * W);
+    for (int q = 0; q < Q; ++q)
+      for (int r = 0; r < R; ++r) {
+        alignas(64) double l[8];
+        for (std::size_t k = 0; k < K; ++k) s[q][r][k].store_aligned(l + k * W);
+        for (std::size_t j = i, t = 0; j < n; ++j, ++t) l[t] += double(c[q][j]) * double(v[r][j]);
+        out[r * stride + q] = ((l[0] + l[1]) + (l[2] + l[3])) + ((l[4] + l[5]) + (l[6] + l[7]));
       }
-      for (std::size_t j = i, l = 0; j < n; ++j, ++l) {
-        p[l] += double(c[q][j]) * double(df[j]);
-        r[l] += double(c[q][j]) * double(f[j]);
-      }
-      with_new[q] = ((p[0] + p[1]) + (p[2] + p[3])) + ((p[4] + p[5]) + (p[6] + p[7]));
-      with_f[q] = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]));
-    }
   }
-  static void column_dots4(const Real* const* c, const Real* df, const Real* f, std::size_t n, double* with_new,
-                           double* with_f) {
-    column_dots<4>(c, df, f, n, with_new, with_f);
+  // Four columns a pass, then one at a time.
+  template <int R>
+  static void columns_against(const Real* const* c, int nc, const Real* const* v, std::size_t n, double* out) {
+    int q = 0;
+    for (; q + 4 <= nc; q += 4) cross_dots<4, R>(c + q, v, n, out + q, nc);
+    for (; q < nc; ++q) cross_dots<1, R>(c + q, v, n, out + q, nc);
   }
-
-  static double dot(const Real* a, const Real* b, std::size_t n) {
-    const Real* const bs[1] = {b};
-    double r[1];
-    dots<1>(a, bs, n, r);
-    return r[0];
-  }
-  static void dot2(const Real* a, const Real* b, const Real* c, std::size_t n, double* ab, double* ac) {
-    const Real* const bs[2] = {b, c};
-    double r[2];
-    dots<2>(a, bs, n, r);
-    *ab = r[0];
-    *ac = r[1];
+  static void dots(const Real* const* c, int nc, const Real* const* v, int nv, std::size_t n, double* out) {
+    if (nv == 2) return columns_against<2>(c, nc, v, n, out);
+    for (int r = 0; r < nv; ++r) columns_against<1>(c, nc, v + r, n, out + r * nc);
   }
 
   template <int Q>
@@ -147,7 +113,7 @@ struct ArchPasses {
     }
   }
 
-  static constexpr Passes<Real> table{&differences, &dot, &dot2, &column_dots4, &combination};
+  static constexpr Passes<Real> table{&differences, &dots, &combination};
 };
 
 template <class Real, class Arch>

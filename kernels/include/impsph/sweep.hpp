@@ -35,6 +35,7 @@
 #include "impsph/cell_list.hpp"
 #include "impsph/operators.hpp"
 #include "impsph/pair_loop.hpp"
+#include "impsph/simd_arch.hpp"
 
 namespace impsph {
 
@@ -62,25 +63,6 @@ namespace impsph {
 #define IMPSPH_SWEEP_INSTANTIATE(REAL, DIM, KERNEL, EVAL) \
   static_assert(sizeof(REAL) == 0, "IMPSPH_SWEEP_INSTANTIATE belongs in a file added with impsph_add_simd_sources()");
 #endif
-
-// The arch SimdPath dispatches to now (simd_arch() names it).
-enum class SimdArchId { avx512, avx2, sse2, generic };
-SimdArchId simd_arch_id();
-
-// f(arch) with the xsimd arch tag of simd_arch_id(): how code compiled once per arch (a file added
-// with impsph_add_simd_sources()) is picked at run time.
-template <class F>
-decltype(auto) with_simd_arch(F&& f) {
-  switch (simd_arch_id()) {
-#if defined(__x86_64__) || defined(_M_X64)
-    case SimdArchId::avx512: return f(xsimd::avx512bw{});
-    case SimdArchId::avx2: return f(xsimd::fma3<xsimd::avx2>{});
-    default: return f(xsimd::sse2{});
-#else
-    default: return f(xsimd::default_arch{});
-#endif
-  }
-}
 
 template <class Real, int Dim, class Kernel, class Evaluator>
 void sweep(ScalarPath, const CellList<Real, Dim>& cells, const Kernel& kernel, const PositionArrays<Real, Dim>& x,
