@@ -16,7 +16,7 @@ import re
 
 import numpy as np
 
-from . import batch, runs
+from . import batch, figures, runs
 
 CSV_HEADER = ["scheme", "solver", "cfl", "tol", "max_iters", "status", "steps", "sweeps", "wall_s", "energy_error",
               "velocity_l2", "density_l2", "series", "alpha", "unconverged_steps", "sweeps_per_t_c0", "wall_per_t_c0",
@@ -210,11 +210,7 @@ def plot(rows, lines, out, plt, nx, t_end, scene="normal-impact", mach=batch.MAC
         fig.suptitle(title + "\nlines: Pareto front of each scheme; markers: every run that reached the end; "
                      "numbers: CFL of the front's CFL-sweep runs", fontsize=10)
         rows_of_legend = math.ceil((len(handles) + len(series)) / LEGEND_COLUMNS)
-        fig.tight_layout(rect=(0, 0.035 * rows_of_legend / len(metrics) + 0.01, 1, 1))
-        path = os.path.join(out, name)
-        fig.savefig(path, dpi=130)
-        plt.close(fig)
-        files.append(path)
+        files.append(figures.save(plt, fig, out, name, rect=(0, 0.035 * rows_of_legend / len(metrics) + 0.01, 1, 1)))
     return files
 
 

@@ -3,7 +3,6 @@ options) for every C in 0.25 ... 20, both mid-point rules, both --positions, 2D 
 3D nx 16, through t c0 = 3. A cell passes when the run exits 0 with no unconverged step; the
 candidate's cost is the sum of its sweeps (and wall times, one thread a run)."""
 import itertools
-import os
 
 from . import batch
 

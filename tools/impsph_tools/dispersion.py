@@ -15,7 +15,7 @@ import os
 
 import numpy as np
 
-from . import accuracy, batch, runs
+from . import accuracy, batch, figures, runs
 
 SCHEMES = ("imp-geometric", "imp-arithmetic", "symplectic", "heun", "rk4")
 CSV_HEADER = ["scheme", "cfl", "status", "steps", "x", "rotation", "amplification", "phase_speed",
@@ -154,11 +154,7 @@ def plot(rows, out, plt, nx, w_h):
         ax.legend(fontsize=7)
     fig.suptitle(f"Acoustic wave (2D, nx = {nx}, h/dx 2, mode 1): each scheme's step factor, measured from the "
                  "modal amplitudes;\nmissing points: the run diverged", fontsize=10)
-    fig.tight_layout()
-    path = os.path.join(out, "dispersion.png")
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
-    return path
+    return figures.save(plt, fig, out, "dispersion.png")
 
 
 def report(rows, header, w_h):

@@ -5,7 +5,7 @@ converged to the tolerance. "paper": the paper's own set-up, as AQUAgpusph runs 
 import math
 import os
 
-from . import runs
+from . import figures, runs
 
 SCHEMES = [("imp-arithmetic", "old IMP (arithmetic mid-point)", "tab:red"),
            ("imp-geometric", "new IMP (geometric mid-point)", "tab:blue")]
@@ -54,7 +54,7 @@ def checks(results):
     if "converged" not in results:
         return []
     runs_ = results["converged"][1]
-    new_d, old_d = runs_["imp-geometric"][0], runs_["imp-arithmetic"][0]
+    new_d = runs_["imp-geometric"][0]
     new_max = runs.max_state_drift(new_d)
     new_end = abs(runs_["imp-geometric"][2]["drift_state"])
     old_end = abs(runs_["imp-arithmetic"][2]["drift_state"])
@@ -73,12 +73,6 @@ def _attempts(points):
             out.append([])
         out[-1].append((i, v))
     return out
-
-
-def _finish(fig, path):
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    return path
 
 
 def _axes(plt, results):
@@ -126,8 +120,7 @@ def plot_impact(results, out, plt):
                     ax.semilogy(*zip(*points), color=colour, alpha=1.0 - 0.3 * k, lw=1.2 if accepted else 0.8,
                                 ls="-" if accepted else ":", label=f"{label}, step {step}{extra}" if accepted else None)
         _caption(ax, f"Fig. 1 ({panel}): {caption}", "inner iteration m", "95th percentile of the residual")
-    files.append(_finish(fig, os.path.join(out, "fig1_residual.png")))
-    plt.close(fig)
+    files.append(figures.save(plt, fig, out, "fig1_residual.png"))
 
     fig, pairs = _axes(plt, results)
     for panel, ax in pairs:
@@ -139,8 +132,7 @@ def plot_impact(results, out, plt):
             ax.plot(e["t_c0"], [v / e0 - 1 for v in e["E"]], color=colour, lw=1.6, ls="--", label=f"{label}: state")
         ax.set_yscale("symlog", linthresh=1e-9)
         _caption(ax, f"Fig. 2 ({panel}): {caption}", "t c0", "E / E0 - 1")
-    files.append(_finish(fig, os.path.join(out, "fig2_energy.png")))
-    plt.close(fig)
+    files.append(figures.save(plt, fig, out, "fig2_energy.png"))
 
     first = next(iter(results))
     caption, per_scheme = results[first]
@@ -151,6 +143,5 @@ def plot_impact(results, out, plt):
         for key, ls in (("Ek", "-"), ("Ec", ":"), ("E", "--")):
             ax.plot(e["t_c0"], [v / e0 for v in e[key]], color=colour, ls=ls, lw=1.3, label=f"{label}: {key}")
     _caption(ax, f"Kinetic, compression and total state energy ({first}): {caption}", "t c0", "energy / E0")
-    files.append(_finish(fig, os.path.join(out, "energies.png")))
-    plt.close(fig)
+    files.append(figures.save(plt, fig, out, "energies.png"))
     return files

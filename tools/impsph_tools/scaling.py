@@ -10,7 +10,7 @@ rate and a fixed number of iterations per step."""
 import math
 import os
 
-from . import runs
+from . import figures, runs
 
 CSV_HEADER = ["dim", "nx", "particles", "t_c0", "scaled_to", "steps", "cfl_mean", "sweeps", "sweeps_per_step",
               "sweeps_to_end", "wall_s", "wall_to_end_s", "max_state_drift", "unconverged_steps", "threads"]
@@ -69,11 +69,7 @@ def plot(rows, out, plt):
     ax.set_title("Time to solution: the new IMP with the driver's defaults, requested CFL 10", fontsize=9)
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=7)
-    fig.tight_layout()
-    path = os.path.join(out, "time_to_solution.png")
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
-    return path
+    return figures.save(plt, fig, out, "time_to_solution.png")
 
 
 def report(rows, header):

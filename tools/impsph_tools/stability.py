@@ -9,11 +9,10 @@ mean CFL the run reached. The fixed-step IMPs run with the relaxation rule below
 iteration cap per CFL), the adaptive ones with the driver's defaults (Anderson, 50 iterations),
 all to the tolerance --tol (default 1e-8).
 """
-import os
 
 import numpy as np
 
-from . import batch
+from . import batch, figures
 
 CSV_HEADER = ["scheme", "cfl", "status", "t_c0_end", "drift_state", "max_state_vs_int", "steps", "sweeps", "wall_s",
               "solver", "positions", "alpha", "max_iters", "unconverged_steps", "residual_worst", "dt_c0",
@@ -106,11 +105,7 @@ def plot(rows, out, plt, nx, t_end, scene="normal-impact"):
                  "res: worst IMP residual of unconverged steps;\nCFL mean: where adaptive steps cut the "
                  "requested CFL", fontsize=9)
     fig.colorbar(image, ax=ax, label="|E(t_end) - E0| / E0")
-    fig.tight_layout()
-    path = os.path.join(out, "stability.png")
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
-    return path
+    return figures.save(plt, fig, out, "stability.png")
 
 
 
