@@ -312,6 +312,51 @@ TEST(Options, ApplicabilityOfGivenOptions) {
   EXPECT_THROW(impsph::check_applicable(c, {"--dt-min"}), std::invalid_argument);
 }
 
+// A solver's history (Keep::step_history) is not reordered by a step's first sort, where nothing
+// reads it, and is reordered like every other field by a sort within the step.
+TEST(Neighbourhood, StepHistoryFollowsOnlyTheSortsWithinAStep) {
+  const int nx = 12;
+  const std::size_t n = std::size_t(nx * nx);
+  impsph::Particles<double, 2> P(n);
+  const double dx = 1.0 / nx, h = 2 * dx;
+  const impsph::FieldId carried = P.add("c", impsph::Keep::carried);
+  const impsph::FieldId history = P.add("h", impsph::Keep::step_history);
+  // Positions in reverse cell order, so that the sort permutes them.
+  const auto place = [&] {
+    auto x = P[P.x()];
+    for (std::size_t i = 0; i < n; ++i) {
+      const std::size_t k = n - 1 - i;
+      x[0][i] = (double(k % std::size_t(nx)) + 0.5) * dx;
+      x[1][i] = (double(k / std::size_t(nx)) + 0.5) * dx;
+    }
+  };
+  const auto label = [&] {
+    for (std::size_t i = 0; i < n; ++i) P[carried][i] = P[history][i] = double(i);
+  };
+  place();
+  label();
+  impsph::NeighbourSettings s;
+  s.rebuild = impsph::Rebuild::always;
+  impsph::Neighbourhood<double, 2> nb(2 * h, h, s);
+  nb.start_step();
+  ASSERT_TRUE(nb.prepare(P, P.x()));
+  std::size_t moved = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    moved += P[carried][i] != double(i) ? 1 : 0;
+    EXPECT_EQ(P[history][i], double(i)) << "the step's first sort reordered the history at " << i;
+  }
+  EXPECT_GT(moved, n / 2);  // the sort did permute
+  place();
+  label();
+  ASSERT_TRUE(nb.prepare(P, P.x()));  // within the step
+  moved = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    moved += P[carried][i] != double(i) ? 1 : 0;
+    EXPECT_EQ(P[history][i], P[carried][i]) << "a sort within the step left the history behind at " << i;
+  }
+  EXPECT_GT(moved, n / 2);
+}
+
 // Particles that clump into one cell stop the sweep with std::domain_error (the run loop's
 // divergence), naming the cell; a lattice compressed by a few per cent does not.
 TEST(Neighbourhood, ClumpedParticlesAreStopped) {
