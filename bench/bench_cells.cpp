@@ -3,6 +3,9 @@
 // order:cell re-sorts particles that are already in cell order, as in a run, where the list is
 // rebuilt after particles moved a fraction of h. order:random sorts a randomly ordered copy each
 // iteration (restored outside the timer): the cost of the first sort, with scattered reads.
+//
+// ClusterList: the 2D SIMD sweep's cluster list (CellList::cluster_list, one SIMD batch of
+// particles a cluster), built once after every sort of a run; the sort is outside the timer.
 #include <algorithm>
 #include <numeric>
 #include <random>
@@ -10,6 +13,7 @@
 
 #include "common.hpp"
 #include "impsph/cell_list.hpp"
+#include "impsph/operators.hpp"
 #include "impsph/wendland.hpp"
 
 namespace impsph::bench {
@@ -72,6 +76,35 @@ void cell_sort(benchmark::State& state, double n_nominal, bool random_order, int
 }
 
 template <class Real, int Dim>
+void cluster_list_build(benchmark::State& state, double n_nominal, int threads) {
+  set_threads(threads);
+  const int nx = lattice_side<Dim>(n_nominal);
+  auto P = jittered_lattice<Real, Dim>(nx);
+  const WendlandC2<Real, Dim> kernel(Real(2.0 / nx));
+  CellListOptions<Real, Dim> opt;
+  opt.radius = kernel.support;
+  opt.skin = Real(0.25) * kernel.h;  // the driver's default skin
+  CellList<Real, Dim> cells(opt);
+  auto view = P.view();
+  const std::size_t width = simd_width<Real>();
+  double candidates = 0;
+  {
+    InstructionRegion region;
+    for (auto _ : state) {
+      state.PauseTiming();
+      cells.sort(view);  // a sort drops the lists of the previous one
+      state.ResumeTiming();
+      candidates = double(cells.cluster_list(width).j.size());
+    }
+  }
+  const double n = double(P.n_total());
+  state.SetItemsProcessed(state.iterations() * std::int64_t(n));
+  state.counters["particles_per_second"] = benchmark::Counter(n, benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["particles"] = n;
+  state.counters["candidates_per_cluster"] = candidates / double(cells.cluster_list(width).num_clusters());
+}
+
+template <class Real, int Dim>
 void register_one(double n, bool random_order, int threads) {
   const std::string name = std::string("CellSort/real:") + real_name<Real>() + "/dim:" + std::to_string(Dim) +
                            "/n:" + std::to_string(long(n)) + "/order:" + (random_order ? "random" : "cell") +
@@ -82,6 +115,9 @@ void register_one(double n, bool random_order, int threads) {
 }  // namespace
 
 void register_cell_benchmarks() {
+  for (int threads : {1, 2})
+    add("ClusterList/real:float/dim:2/n:100000/omp:" + std::to_string(threads),
+        [=](benchmark::State& s) { cluster_list_build<float, 2>(s, 1e5, threads); });
   for (double n : {1e4, 1e5, 1e6}) {
     for (int threads : {1, 2}) register_one<double, 2>(n, false, threads);
     register_one<double, 2>(n, true, 1);

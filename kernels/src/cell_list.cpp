@@ -5,6 +5,8 @@
 #include <limits>
 #include <sstream>
 
+#include <omp.h>
+
 namespace impsph {
 
 namespace {
@@ -327,20 +329,39 @@ void CellList<Real, Dim>::fill_cluster_list(ClusterList<Real, Dim>& list, std::s
   // As in fill_pair_list: radius + skin, widened by a few ulps.
   const double reach = (double(opt_.radius) + double(opt_.skin)) * (1.0 + 64.0 * std::numeric_limits<Real>::epsilon());
   const double reach2 = reach * reach;
-  std::vector<std::vector<std::uint32_t>> cand(nclusters);
-  std::vector<std::vector<ClusterGroup>> grp(nclusters);
+  // Each thread appends the candidates and groups of the clusters it takes to its own flat
+  // arrays (no allocation per cluster); `where` says where each cluster's went.
+  struct Where {
+    std::size_t thread = 0, j0 = 0, nj = 0, g0 = 0, ng = 0;
+  };
+  std::vector<Where> where(nclusters);
+  const std::size_t max_threads = std::size_t(omp_get_max_threads());
+  std::vector<std::vector<std::uint32_t>> js_of(max_threads);
+  std::vector<std::vector<ClusterGroup>> gs_of(max_threads);
 #pragma omp parallel
   {
-    std::vector<std::pair<std::uint8_t, std::uint32_t>> found;
-    found.reserve(1024);
+    const std::size_t t = std::size_t(omp_get_thread_num());
+    std::vector<std::uint32_t>& js = js_of[t];
+    std::vector<ClusterGroup>& gs = gs_of[t];
+    js.reserve(16 * n_total_ / max_threads + 1024);  // 2D: about 8 candidates a particle
+    // One segment of the stencil: its shift and its candidates js[begin, end).
+    struct Segment {
+      std::uint8_t shift;
+      std::size_t begin, end;
+    };
+    std::vector<Segment> segments;
+    std::vector<std::uint32_t> in_box, reordered;
+    std::vector<double> box_r2;
     // The cluster's positions in double, axis by axis (width <= 256).
     std::array<std::array<double, 256>, Dim> xc;
+    std::array<const Real*, Dim> xr;
+    for (int d = 0; d < Dim; ++d) xr[d] = x_ref_[d].data();
 #pragma omp for schedule(dynamic, 16)
     for (long long cc = 0; cc < (long long)nclusters; ++cc) {
       const std::size_t c = std::size_t(cc), a = list.first[c], b = list.first[c + 1], len = b - a;
       std::array<double, Dim> lo, hi;
       for (int d = 0; d < Dim; ++d) {
-        for (std::size_t i = 0; i < len; ++i) xc[d][i] = double(x_ref_[d][a + i]);
+        for (std::size_t i = 0; i < len; ++i) xc[d][i] = double(xr[d][a + i]);
         lo[d] = hi[d] = xc[d][0];
         for (std::size_t i = 0; i < len; ++i) {
           lo[d] = std::min(lo[d], xc[d][i]);
@@ -348,23 +369,52 @@ void CellList<Real, Dim>::fill_cluster_list(ClusterList<Real, Dim>& list, std::s
         }
       }
       // The stencil of the cluster's cells: one row, columns from those of its first and last.
-      found.clear();
+      const std::size_t j_begin = js.size();
+      segments.clear();
       const auto cell = cell_coords(cell_of_[a]);
       const long long col_last = (long long)(cell_of_[b - 1] % row_len);
       const auto scan = [&](std::size_t jb, std::size_t je, const std::array<double, Dim>& s, std::uint8_t id) {
-        for (std::size_t j = jb; j < je; ++j) {
-          std::array<double, Dim> p;
-          double r2 = 0;
-          for (int d = 0; d < Dim; ++d) {
-            p[d] = double(x_ref_[d][j]) + s[d];
-            const double t = p[d] < lo[d] ? lo[d] - p[d] : (p[d] > hi[d] ? p[d] - hi[d] : 0.0);
-            r2 += t * t;
+        // First the bounding box, in a loop that vectorises: t is the distance outside
+        // [lo, hi] per axis.
+        const std::size_t n = je - jb;
+        if (in_box.size() < n) {
+          in_box.resize(n);
+          box_r2.resize(n);
+        }
+        double* r2 = box_r2.data();
+        for (std::size_t q = 0; q < n; ++q) r2[q] = 0;
+        for (int d = 0; d < Dim; ++d) {
+          const Real* xd = xr[d] + jb;
+          const double sd = s[d], lod = lo[d], hid = hi[d];
+          for (std::size_t q = 0; q < n; ++q) {
+            const double p = double(xd[q]) + sd;
+            const double t = std::max(lod - p, 0.0) + std::max(p - hid, 0.0);
+            r2[q] += t * t;
           }
-          if (!(r2 < reach2)) continue;
-          // Near the box: a candidate only if within reach of one of the cluster's particles.
-          // They are sorted by x (one row of cells, by x within a cell): try the one nearest in
-          // x first, then outwards, so that most candidates are accepted by the first test.
-          const std::size_t k = std::size_t(std::lower_bound(xc[0].begin(), xc[0].begin() + long(len), p[0]) - xc[0].begin());
+        }
+        std::uint32_t* box = in_box.data();
+        std::size_t m = 0;
+        for (std::size_t q = 0; q < n; ++q) {
+          box[m] = std::uint32_t(jb + q);
+          m += r2[q] < reach2 ? 1 : 0;
+        }
+        // Near the box: a candidate only if within reach of one of the cluster's particles.
+        // They are sorted by x (one row of cells, by x within a cell): try the one nearest in
+        // x first, then outwards, so that most candidates are accepted by the first test.
+        // Within a cell the candidates come in increasing x too: k, the first of the cluster not
+        // left of the candidate in x, is found by walking from the previous candidate's.
+        const std::size_t before = js.size();
+        js.resize(before + m);
+        std::uint32_t* out = js.data() + before;
+        std::size_t kept = 0;
+        const double* x0 = xc[0].data();
+        std::size_t k = 0;
+        for (std::size_t q = 0; q < m; ++q) {
+          const std::size_t j = box[q];
+          std::array<double, Dim> p;
+          for (int d = 0; d < Dim; ++d) p[d] = double(xr[d][j]) + s[d];
+          while (k < len && x0[k] < p[0]) ++k;
+          while (k > 0 && !(x0[k - 1] < p[0])) --k;
           const auto within = [&](std::size_t i) {
             double q2 = 0;
             for (int d = 0; d < Dim; ++d) {
@@ -378,8 +428,11 @@ void CellList<Real, Dim>::fill_cluster_list(ClusterList<Real, Dim>& list, std::s
             if (up < len) near = within(up++);
             if (!near && down > 0) near = within(--down);
           }
-          if (near) found.emplace_back(id, std::uint32_t(j));
+          out[kept] = std::uint32_t(j);
+          kept += near ? 1 : 0;
         }
+        js.resize(before + kept);
+        if (js.size() > before) segments.push_back(Segment{id, before, js.size()});
       };
       for_each_stencil_segment(cell, col_last, [&](std::size_t first, std::size_t last, const std::array<long long, Dim>& wrap) {
         std::array<double, Dim> s;
@@ -392,25 +445,36 @@ void CellList<Real, Dim>::fill_cluster_list(ClusterList<Real, Dim>& list, std::s
         scan(n_owned_ + ghost_start_[first], n_owned_ + ghost_start_[last], s, std::uint8_t(id));
       });
       // One group per shift (almost always one, then already in order), each in visiting order.
-      const bool one_shift = std::all_of(found.begin(), found.end(), [&](const auto& p) { return p.first == found[0].first; });
-      if (!one_shift)
-        std::stable_sort(found.begin(), found.end(), [](const auto& p, const auto& q) { return p.first < q.first; });
-      auto& js = cand[c];
-      auto& gs = grp[c];
-      js.resize(found.size());
-      for (std::size_t q = 0; q < found.size(); ++q) {
-        js[q] = found[q].second;
-        if (q == 0 || found[q].first != found[q - 1].first)
-          gs.push_back(ClusterGroup{std::uint32_t(q), std::uint32_t(q), found[q].first});
-        gs.back().end = std::uint32_t(q + 1);
+      const bool one_shift =
+          std::all_of(segments.begin(), segments.end(), [&](const Segment& g) { return g.shift == segments[0].shift; });
+      if (!one_shift) {
+        std::stable_sort(segments.begin(), segments.end(), [](const Segment& g, const Segment& h) { return g.shift < h.shift; });
+        reordered.clear();
+        for (Segment& g : segments) {
+          const std::size_t begin = j_begin + reordered.size();
+          reordered.insert(reordered.end(), js.begin() + long(g.begin), js.begin() + long(g.end));
+          g.end = begin + (g.end - g.begin);
+          g.begin = begin;
+        }
+        std::copy(reordered.begin(), reordered.end(), js.begin() + long(j_begin));
       }
+      const std::size_t g_begin = gs.size();
+      for (std::size_t q = 0; q < segments.size(); ++q) {
+        const Segment& g = segments[q];
+        const auto lo_j = std::uint32_t(g.begin - j_begin), hi_j = std::uint32_t(g.end - j_begin);
+        if (q > 0 && g.shift == segments[q - 1].shift)
+          gs.back().end = hi_j;
+        else
+          gs.push_back(ClusterGroup{lo_j, hi_j, g.shift});
+      }
+      where[c] = Where{t, j_begin, js.size() - j_begin, g_begin, gs.size() - g_begin};
     }
   }
   list.group_start.assign(nclusters + 1, 0);
   std::vector<std::size_t> j_start(nclusters + 1, 0);
   for (std::size_t c = 0; c < nclusters; ++c) {
-    list.group_start[c + 1] = list.group_start[c] + std::uint32_t(grp[c].size());
-    j_start[c + 1] = j_start[c] + cand[c].size();
+    list.group_start[c + 1] = list.group_start[c] + std::uint32_t(where[c].ng);
+    j_start[c + 1] = j_start[c] + where[c].nj;
   }
   if (j_start[nclusters] >= std::size_t(std::numeric_limits<std::uint32_t>::max()))
     throw std::invalid_argument("CellList::cluster_list: too many candidates (" + std::to_string(j_start[nclusters]) + ")");
@@ -419,9 +483,12 @@ void CellList<Real, Dim>::fill_cluster_list(ClusterList<Real, Dim>& list, std::s
 #pragma omp parallel for schedule(dynamic, 64)
   for (long long cc = 0; cc < (long long)nclusters; ++cc) {
     const std::size_t c = std::size_t(cc);
-    std::copy(cand[c].begin(), cand[c].end(), list.j.begin() + long(j_start[c]));
-    for (std::size_t g = 0; g < grp[c].size(); ++g) {
-      ClusterGroup q = grp[c][g];
+    const Where& w = where[c];
+    const std::uint32_t* js = js_of[w.thread].data() + w.j0;
+    std::copy(js, js + w.nj, list.j.begin() + long(j_start[c]));
+    const ClusterGroup* gs = gs_of[w.thread].data() + w.g0;
+    for (std::size_t g = 0; g < w.ng; ++g) {
+      ClusterGroup q = gs[g];
       q.begin += std::uint32_t(j_start[c]);
       q.end += std::uint32_t(j_start[c]);
       list.groups[list.group_start[c] + g] = q;
