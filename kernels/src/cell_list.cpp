@@ -336,13 +336,13 @@ void CellList<Real, Dim>::fill_cluster_list(ClusterList<Real, Dim>& list, std::s
   };
   std::vector<Where> where(nclusters);
   const std::size_t max_threads = std::size_t(omp_get_max_threads());
-  std::vector<std::vector<std::uint32_t>> js_of(max_threads);
-  std::vector<std::vector<ClusterGroup>> gs_of(max_threads);
+  std::vector<UninitialisedVector<std::uint32_t>> js_of(max_threads);
+  std::vector<UninitialisedVector<ClusterGroup>> gs_of(max_threads);
 #pragma omp parallel
   {
     const std::size_t t = std::size_t(omp_get_thread_num());
-    std::vector<std::uint32_t>& js = js_of[t];
-    std::vector<ClusterGroup>& gs = gs_of[t];
+    UninitialisedVector<std::uint32_t>& js = js_of[t];
+    UninitialisedVector<ClusterGroup>& gs = gs_of[t];
     js.reserve(16 * n_total_ / max_threads + 1024);  // 2D: about 8 candidates a particle
     // One segment of the stencil: its shift and its candidates js[begin, end).
     struct Segment {

@@ -107,8 +107,8 @@ struct ClusterList {
   std::size_t width = 0;
   std::vector<std::uint32_t> first;  // cluster c: owned particles [first[c], first[c + 1])
   std::vector<std::uint32_t> group_start;  // its groups: [group_start[c], group_start[c + 1])
-  std::vector<ClusterGroup> groups;
-  std::vector<std::uint32_t> j;  // candidate indices, grouped
+  UninitialisedVector<ClusterGroup> groups;
+  UninitialisedVector<std::uint32_t> j;  // candidate indices, grouped
   std::array<std::array<Real, Dim>, num_shifts> shifts{};  // as PairList::shifts
   std::size_t num_clusters() const { return first.empty() ? 0 : first.size() - 1; }
 };
