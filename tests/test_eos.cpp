@@ -1,13 +1,19 @@
 // The equations of state (linear, Tait): compression energy and the energy-consistent mid-point
 // pressure of the new IMP, their branches and limits, in double and float, on scalars and batches.
+#include <array>
 #include <cmath>
+#include <cstring>
 #include <limits>
+#include <random>
+#include <string>
 #include <vector>
 
 #include <xsimd/xsimd.hpp>
 
 #include <gtest/gtest.h>
 
+#include "impsph/operators.hpp"
+#include "integrators/imp_passes.hpp"
 #include "model/eos.hpp"
 #include "model/midpoint.hpp"
 
@@ -351,6 +357,59 @@ TEST(TaitEos, AgreesWithTheDefiningQuotient) {
 // The new IMP's identity per particle (as for the linear EOS above).
 TEST(TaitEos, GeometricRuleMatchesTheEnergyChange) {
   for (double gamma : {1.4, 7.0, 20.0}) expect_energy_identity(TaitEos<double>{10.0, 1.0, gamma});
+}
+
+// The IMP's mid-state pass is compiled per SIMD arch; every arch must give the portable
+// build's bits (the golden tables rest on it), here also where the golden runs do not go: the
+// Tait EOS, and density changes beyond the series' 1e-2 where log1p is evaluated. n is no
+// multiple of any batch, so the wide batches, the narrow ones and the scalar tail all run. A
+// fused multiply-add anywhere in the wide path (AVX2's log1p, say) fails it.
+template <class Real, class Eos, class Rule>
+void mid_state_bits_match_on_every_arch(const Eos& eos) {
+  constexpr int Dim = 2;
+  const std::size_t n = 1000 + 13;
+  std::mt19937 gen(11);
+  std::uniform_real_distribution<double> uni(-1.0, 1.0);
+  std::vector<Real> x[Dim], u[Dim], a[Dim], rho(n), m(n), d(n);
+  for (int k = 0; k < Dim; ++k)
+    for (auto* v : {&x[k], &u[k], &a[k]}) {
+      v->resize(n);
+      for (auto& e : *v) e = Real(uni(gen));
+    }
+  const Real dt = Real(0.01);
+  for (std::size_t i = 0; i < n; ++i) {
+    rho[i] = Real(1.0 + 0.05 * uni(gen));
+    m[i] = Real(1e-4 * (1.5 + uni(gen)));
+    d[i] = Real(rho[i] * 0.05 * uni(gen) / dt);  // |rho_n+1 / rho_n - 1| up to 5e-2
+  }
+  using Out = std::array<std::vector<Real>, 2 * Dim + 3>;
+  const auto run = [&](const std::string& arch) {
+    set_simd_arch(arch);
+    Out o;
+    for (auto& v : o) v.assign(n, Real(0));
+    imp_passes::MidFields<Real, Dim> f{{x[0].data(), x[1].data()}, {u[0].data(), u[1].data()},
+                                       {a[0].data(), a[1].data()}, rho.data(), m.data(), d.data(),
+                                       {o[0].data(), o[1].data()}, {o[2].data(), o[3].data()},
+                                       o[4].data(), o[5].data(), o[6].data()};
+    const auto& pass = imp_passes::mid_state_pass<Real, Dim, Eos, Rule>();
+    EXPECT_EQ(pass.mid_state(f, eos, dt, n), 0) << arch;
+    return o;
+  };
+  const Out portable = run(available_simd_archs().back());
+  for (const auto& arch : available_simd_archs()) {
+    const Out o = run(arch);
+    for (std::size_t k = 0; k < o.size(); ++k)
+      EXPECT_EQ(std::memcmp(o[k].data(), portable[k].data(), n * sizeof(Real)), 0) << arch << ", field " << k;
+  }
+  set_simd_arch("best");
+}
+
+TEST(MidStatePass, EveryArchGivesThePortableBits) {
+  mid_state_bits_match_on_every_arch<float, LinearEos<float>, GeometricMidpoint>(LinearEos<float>{10.0f, 1.0f});
+  mid_state_bits_match_on_every_arch<double, LinearEos<double>, GeometricMidpoint>(LinearEos<double>{10.0, 1.0});
+  mid_state_bits_match_on_every_arch<float, TaitEos<float>, GeometricMidpoint>(TaitEos<float>{10.0f, 1.0f, 7.0f});
+  mid_state_bits_match_on_every_arch<double, TaitEos<double>, GeometricMidpoint>(TaitEos<double>{10.0, 1.0, 7.0});
+  mid_state_bits_match_on_every_arch<double, TaitEos<double>, ArithmeticMidpoint>(TaitEos<double>{10.0, 1.0, 7.0});
 }
 
 }  // namespace

@@ -16,8 +16,7 @@
 #include <cmath>
 #include <limits>
 #include <string>
-
-#include <xsimd/xsimd.hpp>
+#include <type_traits>
 
 #include "integrators/imp_passes.hpp"
 #include "integrators/integrator.hpp"
@@ -147,56 +146,18 @@ class ImpIntegrator final : public Integrator<typename M::real_type, M::dim> {
     return pb;
   }
 
-  // u_mid = u_n + dt/2 a, rho_n+1 = rho_n + dt d, the rule's rho_mid and p_mid, V = m / rho_mid,
-  // r_mid = r_n + dt/2 u_mid: a batch of particles at a time (the rule is written for batches),
-  // then the last n % W one by one. The split depends on n only, not on the thread count.
-  void build_mid_state(Particles<Real, Dim>& P, double dt_d, int it) {
-    using B = xsimd::batch<Real>;
-    constexpr std::size_t W = B::size;
-    const Real dt = Real(dt_d);
-    const std::size_t n = P.size(), batches = n / W;
-    const MidFields f = fields(P);
-    const auto load_b = [](const Real* p, std::size_t i) { return B::load_unaligned(p + i); };
-    const auto store_b = [](Real* p, std::size_t i, const B& v) { v.store_unaligned(p + i); };
-    const auto load_s = [](const Real* p, std::size_t i) { return p[i]; };
-    const auto store_s = [](Real* p, std::size_t i, Real v) { p[i] = v; };
-    long long bad = 0;
-#pragma omp parallel for schedule(static) reduction(+ : bad)
-    for (long long q = 0; q < (long long)batches; ++q)
-      bad += mid_state_at<B>(f, std::size_t(q) * W, dt, load_b, store_b) ? 0 : 1;
-    for (std::size_t i = batches * W; i < n; ++i) bad += mid_state_at<Real>(f, i, dt, load_s, store_s) ? 0 : 1;
+  // The mid state of the guess (imp_passes.hpp): u_mid = u_n + dt/2 a, rho_n+1 = rho_n + dt d,
+  // the rule's rho_mid and p_mid, V = m / rho_mid, r_mid = r_n + dt/2 u_mid.
+  void build_mid_state(Particles<Real, Dim>& P, double dt, int it) {
+    const auto& C = P;
+    imp_passes::MidFields<Real, Dim> f{C[P.x()], C[P.u()], C[a_],        C[P.rho()], C[P.m()],   C[d_],
+                                       P[x_mid_], P[u_mid_], P[rho_mid_], P[p_mid_],  P[vol_]};
+    if (cfg_.positions != MidPositions::mid) f.x_mid.fill(nullptr);
+    using Eos = std::decay_t<decltype(model_.eos)>;
+    const long long bad = imp_passes::mid_state_pass<Real, Dim, Eos, Rule>().mid_state(f, model_.eos, Real(dt), P.size());
     if (P.comm().sum(bad) > 0)
       throw Diverged("fixed-point iteration " + std::to_string(it) + " left the mid-point rule's domain (" +
                      Rule::scheme + ": the mid-point density is not positive)");
-  }
-
-  struct MidFields {
-    std::array<const Real*, Dim> x, u, a;
-    const Real *rho, *m, *d;
-    std::array<Real*, Dim> x_mid, u_mid;
-    Real *rho_mid, *p_mid, *vol;
-  };
-  MidFields fields(Particles<Real, Dim>& P) const {
-    const auto& C = P;
-    return {C[P.x()], C[P.u()], C[a_], C[P.rho()], C[P.m()], C[d_], P[x_mid_], P[u_mid_], P[rho_mid_], P[p_mid_],
-            P[vol_]};
-  }
-
-  // The mid state of particles [i, i + lanes of T); false if it does not exist for one of them.
-  template <class T, class Load, class Store>
-  bool mid_state_at(const MidFields& f, std::size_t i, Real dt, const Load& load, const Store& store) const {
-    const T rho = load(f.rho, i), rho1 = rho + T(dt) * load(f.d, i);
-    const T rho_mid = Rule::density(rho, rho1);
-    store(f.rho_mid, i, rho_mid);
-    store(f.p_mid, i, Rule::pressure(model_.eos, rho, rho1));
-    store(f.vol, i, load(f.m, i) / rho_mid);
-    const T half(Real(0.5) * dt);
-    for (int k = 0; k < Dim; ++k) {
-      const T u_mid = load(f.u[k], i) + half * load(f.a[k], i);
-      store(f.u_mid[k], i, u_mid);
-      if (cfg_.positions == MidPositions::mid) store(f.x_mid[k], i, load(f.x[k], i) + half * u_mid);
-    }
-    return all_of(Rule::defined(rho, rho1));
   }
 
   // One pass after the sweep: the rates a*, d* of the mid state, its powers, and the residuals.

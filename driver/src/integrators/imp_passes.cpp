@@ -3,11 +3,14 @@
 // axis, which the compiler vectorises for that arch.
 #include <cmath>
 #include <cstddef>
+#include <type_traits>
 
 #include <xsimd/xsimd.hpp>
 
 #include "impsph/reduce.hpp"
 #include "integrators/imp_passes.hpp"
+#include "model/eos.hpp"
+#include "model/midpoint.hpp"
 #include "model/rates.hpp"
 
 namespace impsph::imp_passes {
@@ -52,6 +55,81 @@ struct ArchPasses {
   static constexpr Passes<Real, Dim> table{&residual_terms};
 };
 
+// The batches of the portable build, whose rounding every arch reproduces.
+#if defined(__x86_64__) || defined(_M_X64)
+using PortableArch = xsimd::sse2;
+#else
+using PortableArch = xsimd::default_arch;
+#endif
+
+// The mid state's batches: this arch's where they round as the portable ones do. xsimd's log1p
+// and expm1 (the energy-consistent pressures) call xsimd::fma, which FMA3 (AVX2) fuses and SSE2
+// and, in xsimd 8.1, AVX-512 do not (a multiply and an add); so AVX2 keeps the portable batches.
+template <class Arch>
+struct MidArch {
+  using type = Arch;
+};
+#if defined(__x86_64__) || defined(_M_X64)
+template <>
+struct MidArch<xsimd::fma3<xsimd::avx2>> {
+  using type = PortableArch;
+};
+#endif
+
+template <class Arch, class Real, int Dim, class Eos, class Rule>
+struct ArchMidState {
+  // The mid state of particles [i, i + lanes of T); false if it does not exist for one of them.
+  template <class T>
+  static bool at(const MidFields<Real, Dim>& f, const Eos& eos, std::size_t i, Real dt) {
+    const auto load = [i](const Real* p) {
+      if constexpr (std::is_floating_point<T>::value)
+        return p[i];
+      else
+        return T::load_unaligned(p + i);
+    };
+    const auto store = [i](Real* p, const T& v) {
+      if constexpr (std::is_floating_point<T>::value)
+        p[i] = v;
+      else
+        v.store_unaligned(p + i);
+    };
+    const T rho = load(f.rho), rho1 = rho + T(dt) * load(f.d);
+    const T rho_mid = Rule::density(rho, rho1);
+    store(f.rho_mid, rho_mid);
+    store(f.p_mid, Rule::pressure(eos, rho, rho1));
+    store(f.vol, load(f.m) / rho_mid);
+    const T half(Real(0.5) * dt);
+    for (int k = 0; k < Dim; ++k) {
+      const T u_mid = load(f.u[k]) + half * load(f.a[k]);
+      store(f.u_mid[k], u_mid);
+      if (f.x_mid[0]) store(f.x_mid[k], load(f.x[k]) + half * u_mid);
+    }
+    return all_of(Rule::defined(rho, rho1));
+  }
+
+  // Wide batches, then the portable build's batches, then one by one: every particle meets the
+  // same code (batch or scalar) on every arch, and the split depends on n only.
+  static long long mid_state(const MidFields<Real, Dim>& f, const Eos& eos, Real dt, std::size_t n) {
+    using Wide = xsimd::batch<Real, typename MidArch<Arch>::type>;
+    using Narrow = xsimd::batch<Real, PortableArch>;
+    const std::size_t wide_end = n / Wide::size * Wide::size, narrow_end = n / Narrow::size * Narrow::size;
+    long long bad = 0;
+#pragma omp parallel for schedule(static) reduction(+ : bad)
+    for (long long q = 0; q < (long long)(wide_end / Wide::size); ++q)
+      bad += at<Wide>(f, eos, std::size_t(q) * Wide::size, dt) ? 0 : 1;
+    for (std::size_t i = wide_end; i < narrow_end; i += Narrow::size) bad += at<Narrow>(f, eos, i, dt) ? 0 : 1;
+    for (std::size_t i = narrow_end; i < n; ++i) bad += at<Real>(f, eos, i, dt) ? 0 : 1;
+    return bad;
+  }
+
+  static constexpr MidStatePass<Real, Dim, Eos, Rule> table{&mid_state};
+};
+
+template <class Real, int Dim, class Eos, class Rule, class Arch>
+const MidStatePass<Real, Dim, Eos, Rule>& mid_state_for(Arch) {
+  return ArchMidState<Arch, Real, Dim, Eos, Rule>::table;
+}
+
 template <class Real, int Dim, class Arch>
 const Passes<Real, Dim>& passes_for(Arch) {
   return ArchPasses<Arch, Real, Dim>::table;
@@ -60,5 +138,15 @@ template const Passes<float, 2>& passes_for<float, 2>(IMPSPH_SIMD_ARCH);
 template const Passes<float, 3>& passes_for<float, 3>(IMPSPH_SIMD_ARCH);
 template const Passes<double, 2>& passes_for<double, 2>(IMPSPH_SIMD_ARCH);
 template const Passes<double, 3>& passes_for<double, 3>(IMPSPH_SIMD_ARCH);
+
+#define IMPSPH_MID_STATE_(REAL, DIM, EOS, RULE) \
+  template const MidStatePass<REAL, DIM, EOS<REAL>, RULE>& mid_state_for<REAL, DIM, EOS<REAL>, RULE>(IMPSPH_SIMD_ARCH);
+#define IMPSPH_MID_STATES_(REAL, DIM)                                                                      \
+  IMPSPH_MID_STATE_(REAL, DIM, LinearEos, ArithmeticMidpoint) IMPSPH_MID_STATE_(REAL, DIM, LinearEos, GeometricMidpoint) \
+  IMPSPH_MID_STATE_(REAL, DIM, TaitEos, ArithmeticMidpoint) IMPSPH_MID_STATE_(REAL, DIM, TaitEos, GeometricMidpoint)
+IMPSPH_MID_STATES_(float, 2)
+IMPSPH_MID_STATES_(float, 3)
+IMPSPH_MID_STATES_(double, 2)
+IMPSPH_MID_STATES_(double, 3)
 
 }  // namespace impsph::imp_passes

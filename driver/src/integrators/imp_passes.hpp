@@ -1,6 +1,6 @@
 #pragma once
-// The IMP's pass after each sweep (the mid state's rates, the residuals and the power sums),
-// compiled once per SIMD arch like the kernels' sweeps (imp_passes.cpp through
+// The IMP's passes around each sweep: before it the mid state of the guess, after it the mid
+// state's rates, the residuals and the power sums. Compiled once per SIMD arch like the kernels' sweeps (imp_passes.cpp through
 // impsph_add_simd_sources) and picked at run time by the arch the sweeps use. Every arch gives the
 // same values bit for bit: the same operations in the same order, nothing fused, and the sums
 // added in index order.
@@ -29,14 +29,40 @@ struct Passes {
                          double* s);
 };
 
-// One arch's table (imp_passes.cpp, compiled for that arch).
+// The mid state of the guess (a, d): u_mid = u + dt/2 a, rho_n+1 = rho + dt d, the rule's
+// rho_mid and p_mid, V = m / rho_mid and, unless x_mid[0] is null, r_mid = r + dt/2 u_mid.
+template <class Real, int Dim>
+struct MidFields {
+  std::array<const Real*, Dim> x, u, a;
+  const Real *rho, *m, *d;
+  std::array<Real*, Dim> x_mid, u_mid;
+  Real *rho_mid, *p_mid, *vol;
+};
+
+template <class Real, int Dim, class Eos, class Rule>
+struct MidStatePass {
+  // Particles [0, n); returns how many batches hold a particle whose mid state does not exist.
+  long long (*mid_state)(const MidFields<Real, Dim>& f, const Eos& eos, Real dt, std::size_t n);
+};
+
+// One arch's tables (imp_passes.cpp, compiled for that arch).
 template <class Real, int Dim, class Arch>
 const Passes<Real, Dim>& passes_for(Arch);
+
+template <class Real, int Dim, class Eos, class Rule, class Arch>
+const MidStatePass<Real, Dim, Eos, Rule>& mid_state_for(Arch);
 
 // The passes for the arch the sweeps dispatch to now.
 template <class Real, int Dim>
 const Passes<Real, Dim>& passes() {
   return with_simd_arch([](auto arch) -> const Passes<Real, Dim>& { return passes_for<Real, Dim>(arch); });
+}
+
+template <class Real, int Dim, class Eos, class Rule>
+const MidStatePass<Real, Dim, Eos, Rule>& mid_state_pass() {
+  return with_simd_arch([](auto arch) -> const MidStatePass<Real, Dim, Eos, Rule>& {
+    return mid_state_for<Real, Dim, Eos, Rule>(arch);
+  });
 }
 
 }  // namespace impsph::imp_passes
