@@ -7,6 +7,8 @@
 
 #include <omp.h>
 
+#include "impsph/static_schedule.hpp"
+
 namespace impsph {
 
 namespace {
@@ -480,18 +482,22 @@ void CellList<Real, Dim>::fill_cluster_list(ClusterList<Real, Dim>& list, std::s
     throw std::invalid_argument("CellList::cluster_list: too many candidates (" + std::to_string(j_start[nclusters]) + ")");
   list.groups.resize(list.group_start[nclusters]);
   list.j.resize(j_start[nclusters]);
-#pragma omp parallel for schedule(dynamic, 64)
-  for (long long cc = 0; cc < (long long)nclusters; ++cc) {
-    const std::size_t c = std::size_t(cc);
-    const Where& w = where[c];
-    const std::uint32_t* js = js_of[w.thread].data() + w.j0;
-    std::copy(js, js + w.nj, list.j.begin() + long(j_start[c]));
-    const ClusterGroup* gs = gs_of[w.thread].data() + w.g0;
-    for (std::size_t g = 0; g < w.ng; ++g) {
-      ClusterGroup q = gs[g];
-      q.begin += std::uint32_t(j_start[c]);
-      q.end += std::uint32_t(j_start[c]);
-      list.groups[list.group_start[c] + g] = q;
+  // Each thread copies the clusters the sweep will give it (traverse_clusters): their part of
+  // the list is then in its caches.
+#pragma omp parallel
+  {
+    const auto [c_begin, c_end] = static_items(list.first.data(), nclusters, n_owned_);
+    for (std::size_t c = c_begin; c < c_end; ++c) {
+      const Where& w = where[c];
+      const std::uint32_t* js = js_of[w.thread].data() + w.j0;
+      std::copy(js, js + w.nj, list.j.begin() + long(j_start[c]));
+      const ClusterGroup* gs = gs_of[w.thread].data() + w.g0;
+      for (std::size_t g = 0; g < w.ng; ++g) {
+        ClusterGroup q = gs[g];
+        q.begin += std::uint32_t(j_start[c]);
+        q.end += std::uint32_t(j_start[c]);
+        list.groups[list.group_start[c] + g] = q;
+      }
     }
   }
 }

@@ -29,6 +29,7 @@
 
 #include "impsph/cell_list.hpp"
 #include "impsph/simd_math.hpp"
+#include "impsph/static_schedule.hpp"
 
 namespace impsph {
 
@@ -138,30 +139,37 @@ void traverse_clusters(const CellList<Real, Dim>& cells, const Kernel& kernel, c
   const std::uint32_t* cand = list.j.data();
   const auto& shifts = list.shifts;
   const std::size_t n_total = cells.n_total();
-  const long long nclusters = (long long)list.num_clusters();
-#pragma omp parallel for schedule(dynamic, 16)
-  for (long long cc = 0; cc < nclusters; ++cc) {
-    const std::size_t c = std::size_t(cc), i0 = first[c], i1 = first[c + 1];
-    const std::size_t lane0 = std::min(i0, n_total - W);
-    std::array<T, Dim> xc;
-    for (int d = 0; d < Dim; ++d) xc[d] = T::load_unaligned(x[d] + lane0);
-    std::array<T, NC> ci;
-    for (int k = 0; k < NC; ++k) ci[k] = T::load_unaligned(cf[k] + lane0);
-    std::array<T, NA> acc;
-    acc.fill(T(Real(0)));
-    for (std::uint32_t g = group_start[c]; g < group_start[c + 1]; ++g) {
-      const ClusterGroup grp = groups[g];
-      std::array<T, Dim> xi;
-      for (int d = 0; d < Dim; ++d) xi[d] = xc[d] - T(shifts[grp.shift][d]);
-      for (std::uint32_t k = grp.begin; k < grp.end; ++k)
-        detail::interact<Real, Dim>(kernel, x, xi, ci, ev, load, cand[k], acc, r2max, true);
-    }
-    alignas(64) Real sums[NA][W];
-    for (int k = 0; k < NA; ++k) acc[k].store_aligned(sums[k]);
-    for (std::size_t i = i0; i < i1; ++i) {
-      std::array<Real, NA> out;
-      for (int k = 0; k < NA; ++k) out[k] = sums[k][i - lane0];
-      ev.finish(i, out);
+  const std::size_t nclusters = list.num_clusters();
+#pragma omp parallel
+  {
+    // Each thread takes the clusters of the particles that schedule(static) gives it in the
+    // passes over particles around a sweep (the IMP's mid state and residuals, the solvers), so
+    // that a particle's fields stay in the caches of one core. Measured: an IMP iteration on 2
+    // threads runs about 20 % faster than with the clusters handed out dynamically.
+    const auto [c_begin, c_end] = static_items(first, nclusters, cells.n_owned());
+    for (std::size_t c = c_begin; c < c_end; ++c) {
+      const std::size_t i0 = first[c], i1 = first[c + 1];
+      const std::size_t lane0 = std::min(i0, n_total - W);
+      std::array<T, Dim> xc;
+      for (int d = 0; d < Dim; ++d) xc[d] = T::load_unaligned(x[d] + lane0);
+      std::array<T, NC> ci;
+      for (int k = 0; k < NC; ++k) ci[k] = T::load_unaligned(cf[k] + lane0);
+      std::array<T, NA> acc;
+      acc.fill(T(Real(0)));
+      for (std::uint32_t g = group_start[c]; g < group_start[c + 1]; ++g) {
+        const ClusterGroup grp = groups[g];
+        std::array<T, Dim> xi;
+        for (int d = 0; d < Dim; ++d) xi[d] = xc[d] - T(shifts[grp.shift][d]);
+        for (std::uint32_t k = grp.begin; k < grp.end; ++k)
+          detail::interact<Real, Dim>(kernel, x, xi, ci, ev, load, cand[k], acc, r2max, true);
+      }
+      alignas(64) Real sums[NA][W];
+      for (int k = 0; k < NA; ++k) acc[k].store_aligned(sums[k]);
+      for (std::size_t i = i0; i < i1; ++i) {
+        std::array<Real, NA> out;
+        for (int k = 0; k < NA; ++k) out[k] = sums[k][i - lane0];
+        ev.finish(i, out);
+      }
     }
   }
 }
@@ -197,7 +205,8 @@ void traverse(const CellList<Real, Dim>& cells, const Kernel& kernel, const Posi
   const PairItem* items = list.items.data();
   const auto& shifts = list.shifts;
   const long long n = (long long)cells.n_owned();
-#pragma omp parallel for schedule(dynamic, 256)
+  // schedule(static), as the passes over particles around a sweep: see traverse_clusters.
+#pragma omp parallel for schedule(static)
   for (long long ii = 0; ii < n; ++ii) {
     const std::size_t i = std::size_t(ii);
     std::array<T, NC> ci;
