@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include <omp.h>
+#include <xsimd/xsimd.hpp>
 
 #include "impsph/static_schedule.hpp"
 
@@ -354,8 +355,10 @@ void CellList<Real, Dim>::fill_cluster_list(ClusterList<Real, Dim>& list, std::s
     std::vector<Segment> segments;
     std::vector<std::uint32_t> in_box, reordered;
     std::vector<double> box_r2;
-    // The cluster's positions in double, axis by axis (width <= 256).
-    std::array<std::array<double, 256>, Dim> xc;
+    // The cluster's positions in double, axis by axis (width <= 256), padded to whole batches
+    // with infinity (never within reach).
+    using B = xsimd::batch<double>;
+    std::array<std::array<double, 256 + B::size>, Dim> xc;
     std::array<const Real*, Dim> xr;
     for (int d = 0; d < Dim; ++d) xr[d] = x_ref_[d].data();
 #pragma omp for schedule(dynamic, 16)
@@ -364,6 +367,7 @@ void CellList<Real, Dim>::fill_cluster_list(ClusterList<Real, Dim>& list, std::s
       std::array<double, Dim> lo, hi;
       for (int d = 0; d < Dim; ++d) {
         for (std::size_t i = 0; i < len; ++i) xc[d][i] = double(xr[d][a + i]);
+        for (std::size_t i = len; i < len + B::size; ++i) xc[d][i] = std::numeric_limits<double>::infinity();
         lo[d] = hi[d] = xc[d][0];
         for (std::size_t i = 0; i < len; ++i) {
           lo[d] = std::min(lo[d], xc[d][i]);
@@ -400,36 +404,26 @@ void CellList<Real, Dim>::fill_cluster_list(ClusterList<Real, Dim>& list, std::s
           box[m] = std::uint32_t(jb + q);
           m += r2[q] < reach2 ? 1 : 0;
         }
-        // Near the box: a candidate only if within reach of one of the cluster's particles.
-        // They are sorted by x (one row of cells, by x within a cell): try the one nearest in
-        // x first, then outwards, so that most candidates are accepted by the first test.
-        // Within a cell the candidates come in increasing x too: k, the first of the cluster not
-        // left of the candidate in x, is found by walking from the previous candidate's.
+        // Near the box: a candidate only if within reach of one of the cluster's particles, all
+        // tested at once in batches (no branch to mispredict; the padding is never near).
         const std::size_t before = js.size();
         js.resize(before + m);
         std::uint32_t* out = js.data() + before;
         std::size_t kept = 0;
-        const double* x0 = xc[0].data();
-        std::size_t k = 0;
         for (std::size_t q = 0; q < m; ++q) {
           const std::size_t j = box[q];
           std::array<double, Dim> p;
           for (int d = 0; d < Dim; ++d) p[d] = double(xr[d][j]) + s[d];
-          while (k < len && x0[k] < p[0]) ++k;
-          while (k > 0 && !(x0[k - 1] < p[0])) --k;
-          const auto within = [&](std::size_t i) {
-            double q2 = 0;
+          xsimd::batch_bool<double> within(false);
+          for (std::size_t i = 0; i < len; i += B::size) {
+            B q2(0.0);
             for (int d = 0; d < Dim; ++d) {
-              const double t = xc[d][i] - p[d];
+              const B t = B::load_unaligned(&xc[d][i]) - B(p[d]);
               q2 += t * t;
             }
-            return q2 < reach2;
-          };
-          bool near = false;
-          for (std::size_t up = k, down = k; !near && (up < len || down > 0);) {
-            if (up < len) near = within(up++);
-            if (!near && down > 0) near = within(--down);
+            within = within || (q2 < B(reach2));
           }
+          const bool near = xsimd::any(within);
           out[kept] = std::uint32_t(j);
           kept += near ? 1 : 0;
         }

@@ -205,8 +205,9 @@ void traverse(const CellList<Real, Dim>& cells, const Kernel& kernel, const Posi
   const PairItem* items = list.items.data();
   const auto& shifts = list.shifts;
   const long long n = (long long)cells.n_owned();
-  // schedule(static), as the passes over particles around a sweep: see traverse_clusters.
-#pragma omp parallel for schedule(static)
+  // Dynamic, unlike traverse_clusters: measured, static blocks make the 3D sweep 3-5 % slower
+  // on 2 threads and gain nothing in a 3D IMP run (the sweep dominates it).
+#pragma omp parallel for schedule(dynamic, 256)
   for (long long ii = 0; ii < n; ++ii) {
     const std::size_t i = std::size_t(ii);
     std::array<T, NC> ci;
