@@ -433,5 +433,46 @@ TYPED_TEST(CellListTest, PairListHoldsEveryPairWithinTheSkin) {
   EXPECT_THROW(cl.cluster_list(0), std::invalid_argument);
 }
 
+// The cluster list's candidate test is compiled per SIMD arch (cluster_scan.cpp): the list must
+// come out the same on every arch, candidate for candidate. (A candidate more or less would not
+// show in the sweeps' results when it is out of reach, so the golden tables cannot catch it.)
+TYPED_TEST(CellListTest, ClusterListIsTheSameOnEveryArch) {
+  using Real = typename TypeParam::Real;
+  constexpr int Dim = TypeParam::dim;
+  const int n = Dim == 2 ? 24 : 8;
+  auto P = make_particles<Real, Dim>(n, 0.1, 0.45, 3u, 2 * std::size_t(n));
+  CellListOptions<Real, Dim> o;
+  o.radius = Real(0.25);
+  o.skin = Real(0.06);
+  o.boundary[0] = Boundary::periodic;
+  o.lo[0] = 0;
+  o.hi[0] = Real(n * 0.1);
+  CellList<Real, Dim> cl(o);
+  auto v = P.view();
+  const auto archs = available_simd_archs();
+  for (std::size_t W : {std::size_t(3), std::size_t(16)}) {
+    set_simd_arch(archs.back());
+    cl.sort(v);
+    const ClusterList<Real, Dim> ref = cl.cluster_list(W);
+    ASSERT_GT(ref.j.size(), 0u);
+    for (const auto& arch : archs) {
+      set_simd_arch(arch);
+      cl.sort(v);  // drops the lists of the last sort
+      const auto& list = cl.cluster_list(W);
+      EXPECT_EQ(list.first, ref.first) << arch;
+      EXPECT_EQ(list.group_start, ref.group_start) << arch;
+      ASSERT_EQ(list.j.size(), ref.j.size()) << arch << ", width " << W;
+      EXPECT_TRUE(std::equal(list.j.begin(), list.j.end(), ref.j.begin())) << arch << ", width " << W;
+      ASSERT_EQ(list.groups.size(), ref.groups.size()) << arch;
+      for (std::size_t g = 0; g < ref.groups.size(); ++g) {
+        EXPECT_EQ(list.groups[g].begin, ref.groups[g].begin) << arch << ", group " << g;
+        EXPECT_EQ(list.groups[g].end, ref.groups[g].end) << arch << ", group " << g;
+        EXPECT_EQ(list.groups[g].shift, ref.groups[g].shift) << arch << ", group " << g;
+      }
+    }
+  }
+  set_simd_arch("best");
+}
+
 }  // namespace
 }  // namespace impsph::test

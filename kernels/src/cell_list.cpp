@@ -6,8 +6,8 @@
 #include <sstream>
 
 #include <omp.h>
-#include <xsimd/xsimd.hpp>
 
+#include "cluster_scan.hpp"
 #include "impsph/static_schedule.hpp"
 
 namespace impsph {
@@ -355,10 +355,13 @@ void CellList<Real, Dim>::fill_cluster_list(ClusterList<Real, Dim>& list, std::s
     std::vector<Segment> segments;
     std::vector<std::uint32_t> in_box, reordered;
     std::vector<double> box_r2;
-    // The cluster's positions in double, axis by axis (width <= 256), padded to whole batches
-    // with infinity (never within reach).
-    using B = xsimd::batch<double>;
-    std::array<std::array<double, 256 + B::size>, Dim> xc;
+    // The cluster's positions in double, axis by axis (width <= 256), padded with infinities
+    // (never within reach) for the batches of cluster_scan.
+    std::array<std::array<double, 256 + cluster_scan::padding>, Dim> xc;
+    const cluster_scan::Passes<Real, Dim>& scan_pass = cluster_scan::passes<Real, Dim>();
+    cluster_scan::Cluster<Dim> cluster;
+    cluster.reach2 = reach2;
+    for (int d = 0; d < Dim; ++d) cluster.x[d] = xc[d].data();
     std::array<const Real*, Dim> xr;
     for (int d = 0; d < Dim; ++d) xr[d] = x_ref_[d].data();
 #pragma omp for schedule(dynamic, 16)
@@ -367,68 +370,31 @@ void CellList<Real, Dim>::fill_cluster_list(ClusterList<Real, Dim>& list, std::s
       std::array<double, Dim> lo, hi;
       for (int d = 0; d < Dim; ++d) {
         for (std::size_t i = 0; i < len; ++i) xc[d][i] = double(xr[d][a + i]);
-        for (std::size_t i = len; i < len + B::size; ++i) xc[d][i] = std::numeric_limits<double>::infinity();
+        for (std::size_t i = len; i < len + cluster_scan::padding; ++i) xc[d][i] = std::numeric_limits<double>::infinity();
         lo[d] = hi[d] = xc[d][0];
         for (std::size_t i = 0; i < len; ++i) {
           lo[d] = std::min(lo[d], xc[d][i]);
           hi[d] = std::max(hi[d], xc[d][i]);
         }
       }
+      cluster.len = len;
+      cluster.lo = lo;
+      cluster.hi = hi;
       // The stencil of the cluster's cells: one row, columns from those of its first and last.
       const std::size_t j_begin = js.size();
       segments.clear();
       const auto cell = cell_coords(cell_of_[a]);
       const long long col_last = (long long)(cell_of_[b - 1] % row_len);
       const auto scan = [&](std::size_t jb, std::size_t je, const std::array<double, Dim>& s, std::uint8_t id) {
-        // First the bounding box, in a loop that vectorises: t is the distance outside
-        // [lo, hi] per axis.
-        const std::size_t n = je - jb;
+        const std::size_t n = je - jb, before = js.size();
         if (in_box.size() < n) {
           in_box.resize(n);
           box_r2.resize(n);
         }
-        double* r2 = box_r2.data();
-        for (std::size_t q = 0; q < n; ++q) r2[q] = 0;
-        for (int d = 0; d < Dim; ++d) {
-          const Real* xd = xr[d] + jb;
-          const double sd = s[d], lod = lo[d], hid = hi[d];
-          for (std::size_t q = 0; q < n; ++q) {
-            const double p = double(xd[q]) + sd;
-            const double t = std::max(lod - p, 0.0) + std::max(p - hid, 0.0);
-            r2[q] += t * t;
-          }
-        }
-        std::uint32_t* box = in_box.data();
-        std::size_t m = 0;
-        for (std::size_t q = 0; q < n; ++q) {
-          box[m] = std::uint32_t(jb + q);
-          m += r2[q] < reach2 ? 1 : 0;
-        }
-        // Near the box: a candidate only if within reach of one of the cluster's particles, all
-        // tested at once in batches (no branch to mispredict; the padding is never near).
-        const std::size_t before = js.size();
-        js.resize(before + m);
-        std::uint32_t* out = js.data() + before;
-        std::size_t kept = 0;
-        for (std::size_t q = 0; q < m; ++q) {
-          const std::size_t j = box[q];
-          std::array<double, Dim> p;
-          for (int d = 0; d < Dim; ++d) p[d] = double(xr[d][j]) + s[d];
-          xsimd::batch_bool<double> within(false);
-          for (std::size_t i = 0; i < len; i += B::size) {
-            B q2(0.0);
-            for (int d = 0; d < Dim; ++d) {
-              const B t = B::load_unaligned(&xc[d][i]) - B(p[d]);
-              q2 += t * t;
-            }
-            within = within || (q2 < B(reach2));
-          }
-          const bool near = xsimd::any(within);
-          out[kept] = std::uint32_t(j);
-          kept += near ? 1 : 0;
-        }
+        js.resize(before + n);
+        const std::size_t kept = scan_pass.scan(cluster, xr, jb, je, s, box_r2.data(), in_box.data(), js.data() + before);
         js.resize(before + kept);
-        if (js.size() > before) segments.push_back(Segment{id, before, js.size()});
+        if (kept > 0) segments.push_back(Segment{id, before, js.size()});
       };
       for_each_stencil_segment(cell, col_last, [&](std::size_t first, std::size_t last, const std::array<long long, Dim>& wrap) {
         std::array<double, Dim> s;
