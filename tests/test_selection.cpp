@@ -1,5 +1,6 @@
 // The radix selection behind the residual's 95th percentile, against std::nth_element: the same
-// value at every rank, for any thread count, and a refusal (so that the caller falls back) for
+// value at every rank, for any thread count, whether the values spread over many binades or
+// crowd into one, and a refusal (so that the caller falls back) for
 // values it cannot order by their bits.
 #include <algorithm>
 #include <cmath>
@@ -30,10 +31,23 @@ std::vector<Real> residual_like(std::size_t n, unsigned seed) {
   return v;
 }
 
+// Values within one quarter binade, [1, 1.19): the first pass cannot narrow them down.
+template <class Real>
+std::vector<Real> concentrated(std::size_t n, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(1.0, 1.19);
+  std::vector<Real> v(n);
+  for (auto& x : v) x = Real(u(rng));
+  for (std::size_t i = 0; i < n; i += 5) v[i] = v[(i * 17) % n];
+  return v;
+}
+
 template <class Real>
 void agrees_with_nth_element() {
-  for (const std::size_t n : {std::size_t(1), std::size_t(2), std::size_t(17), std::size_t(5000)}) {
-    const std::vector<Real> v = n == 1 ? std::vector<Real>{Real(3)} : residual_like<Real>(n, unsigned(n));
+  for (const std::size_t n : {std::size_t(1), std::size_t(2), std::size_t(17), std::size_t(5000), std::size_t(20000)}) {
+    const std::vector<Real> v = n == 1       ? std::vector<Real>{Real(3)}
+                                : n == 20000 ? concentrated<Real>(n, 9u)
+                                             : residual_like<Real>(n, unsigned(n));
     for (const std::size_t k : {std::size_t(0), n / 3, (95 * n) / 100, n - 1}) {
       std::vector<Real> sorted = v;
       std::nth_element(sorted.begin(), sorted.begin() + long(k), sorted.end());
