@@ -87,6 +87,12 @@ void cluster_list_build(benchmark::State& state, double n_nominal, int threads) 
   CellList<Real, Dim> cells(opt);
   auto view = P.view();
   const std::size_t width = simd_width<Real>();
+  // Warm up: the OpenMP pool, and malloc's threshold for returning large blocks to the system
+  // (until it adapts, every build's arrays would be fresh pages, faulted in one by one).
+  for (int k = 0; k < 2; ++k) {
+    cells.sort(view);
+    benchmark::DoNotOptimize(cells.cluster_list(width).j.data());
+  }
   double candidates = 0;
   {
     InstructionRegion region;

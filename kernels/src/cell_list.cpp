@@ -333,20 +333,23 @@ void CellList<Real, Dim>::fill_cluster_list(ClusterList<Real, Dim>& list, std::s
   const double reach = (double(opt_.radius) + double(opt_.skin)) * (1.0 + 64.0 * std::numeric_limits<Real>::epsilon());
   const double reach2 = reach * reach;
   // Each thread appends the candidates and groups of the clusters it takes to its own flat
-  // arrays (no allocation per cluster); `where` says where each cluster's went.
+  // arrays (no allocation per cluster); `where` says where each cluster's went. The arrays are
+  // the thread's own from build to build (thread_local: a run builds a list at every sort, and
+  // fresh ones would be fresh pages every time, faulted in one by one).
   struct Where {
     std::size_t thread = 0, j0 = 0, nj = 0, g0 = 0, ng = 0;
   };
   std::vector<Where> where(nclusters);
   const std::size_t max_threads = std::size_t(omp_get_max_threads());
-  std::vector<UninitialisedVector<std::uint32_t>> js_of(max_threads);
-  std::vector<UninitialisedVector<ClusterGroup>> gs_of(max_threads);
+  std::vector<const std::uint32_t*> js_of(max_threads, nullptr);
+  std::vector<const ClusterGroup*> gs_of(max_threads, nullptr);
 #pragma omp parallel
   {
     const std::size_t t = std::size_t(omp_get_thread_num());
-    UninitialisedVector<std::uint32_t>& js = js_of[t];
-    UninitialisedVector<ClusterGroup>& gs = gs_of[t];
-    js.reserve(16 * n_total_ / max_threads + 1024);  // 2D: about 8 candidates a particle
+    static thread_local UninitialisedVector<std::uint32_t> js;
+    static thread_local UninitialisedVector<ClusterGroup> gs;
+    js.clear();
+    gs.clear();
     // One segment of the stencil: its shift and its candidates js[begin, end).
     struct Segment {
       std::uint8_t shift;
@@ -431,6 +434,8 @@ void CellList<Real, Dim>::fill_cluster_list(ClusterList<Real, Dim>& list, std::s
       }
       where[c] = Where{t, j_begin, js.size() - j_begin, g_begin, gs.size() - g_begin};
     }
+    js_of[t] = js.data();
+    gs_of[t] = gs.data();
   }
   list.group_start.assign(nclusters + 1, 0);
   std::vector<std::size_t> j_start(nclusters + 1, 0);
@@ -449,9 +454,9 @@ void CellList<Real, Dim>::fill_cluster_list(ClusterList<Real, Dim>& list, std::s
     const auto [c_begin, c_end] = static_items(list.first.data(), nclusters, n_owned_);
     for (std::size_t c = c_begin; c < c_end; ++c) {
       const Where& w = where[c];
-      const std::uint32_t* js = js_of[w.thread].data() + w.j0;
+      const std::uint32_t* js = js_of[w.thread] + w.j0;
       std::copy(js, js + w.nj, list.j.begin() + long(j_start[c]));
-      const ClusterGroup* gs = gs_of[w.thread].data() + w.g0;
+      const ClusterGroup* gs = gs_of[w.thread] + w.g0;
       for (std::size_t g = 0; g < w.ng; ++g) {
         ClusterGroup q = gs[g];
         q.begin += std::uint32_t(j_start[c]);
