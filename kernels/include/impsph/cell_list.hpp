@@ -27,8 +27,8 @@
 // Cluster list. The SIMD sweep in 2D runs the other way round: a batch holds `width` consecutive
 // owned particles (a cluster; clusters never cross a row of cells, so each is compact), and each
 // of its candidates j is broadcast to all lanes. cluster_list(width) gives, per cluster, the
-// particles within radius + skin of the cluster's bounding box (positions of the last sort),
-// each once, in groups of one periodic shift. No lane sums are needed: lane l accumulates the
+// particles within radius + skin of one of its members (positions of the last sort), each once,
+// in groups of one periodic shift, the same on every SIMD arch (the test is compiled per arch). No lane sums are needed: lane l accumulates the
 // sums of particle first + l. Same validity contract as the pair list.
 //
 // Exceptions: the constructor throws std::invalid_argument for bad options. sort() and build()
