@@ -87,8 +87,8 @@ void cluster_list_build(benchmark::State& state, double n_nominal, int threads) 
   CellList<Real, Dim> cells(opt);
   auto view = P.view();
   const std::size_t width = simd_width<Real>();
-  // Warm up: the OpenMP pool, and malloc's threshold for returning large blocks to the system
-  // (until it adapts, every build's arrays would be fresh pages, faulted in one by one).
+  // Warm up: the OpenMP pool, and the threads' candidate arrays, which the cluster list keeps
+  // from build to build (a run's first build pays their pages once).
   for (int k = 0; k < 2; ++k) {
     cells.sort(view);
     benchmark::DoNotOptimize(cells.cluster_list(width).j.data());

@@ -5,9 +5,9 @@ add_library(kernels
 add_library(impsph::kernels ALIAS kernels)
 set_target_properties(kernels PROPERTIES OUTPUT_NAME impsph_kernels EXPORT_NAME kernels)
 
-# SIMD sweeps and the cluster list's candidate test: translation units compiled once per arch, each with that arch's flags
-# (impsph_add_simd_sources, cmake/impsphSimd.cmake, also exported for host codes); operators.cpp
-# picks one at run time, so the default build runs anywhere and still uses AVX-512 where the CPU
+# SIMD sweeps and the cluster list's candidate test: translation units compiled once per arch,
+# each with that arch's flags (impsph_add_simd_sources, cmake/impsphSimd.cmake, also exported for
+# host codes); operators.cpp picks one at run time, so the default build runs anywhere and still uses AVX-512 where the CPU
 # has it.
 include(impsphSimd)
 impsph_add_simd_sources(kernels src/sweep_instances.cpp src/cluster_scan.cpp)

@@ -332,6 +332,18 @@ TYPED_TEST(CellListTest, BuildReturnsThePermutationSortApplies) {
   EXPECT_NO_THROW(cl.build(xr, R.n_owned(), R.n_total()));
 }
 
+// The list tests' options: radius 0.25, skin 0.06, periodic along x over n particles 0.1 apart.
+template <class Real, int Dim>
+CellListOptions<Real, Dim> periodic_in_x(int n) {
+  CellListOptions<Real, Dim> o;
+  o.radius = Real(0.25);
+  o.skin = Real(0.06);
+  o.boundary[0] = Boundary::periodic;
+  o.lo[0] = 0;
+  o.hi[0] = Real(n * 0.1);
+  return o;
+}
+
 // The pair list (and the cluster list) holds every pair within radius for positions that moved up to skin/2 since the
 // sort (the validity contract), for every SIMD width, and is rebuilt by the next sort.
 TYPED_TEST(CellListTest, PairListHoldsEveryPairWithinTheSkin) {
@@ -339,12 +351,7 @@ TYPED_TEST(CellListTest, PairListHoldsEveryPairWithinTheSkin) {
   constexpr int Dim = TypeParam::dim;
   const int n = Dim == 2 ? 16 : 7;
   auto P = make_particles<Real, Dim>(n, 0.1, 0.4, 11u, 2 * std::size_t(n));
-  CellListOptions<Real, Dim> o;
-  o.radius = Real(0.25);
-  o.skin = Real(0.06);
-  o.boundary[0] = Boundary::periodic;
-  o.lo[0] = 0;
-  o.hi[0] = Real(n * 0.1);
+  const CellListOptions<Real, Dim> o = periodic_in_x<Real, Dim>(n);
   CellList<Real, Dim> cl(o);
   auto v = P.view();
   cl.sort(v);
@@ -441,13 +448,7 @@ TYPED_TEST(CellListTest, ClusterListIsTheSameOnEveryArch) {
   constexpr int Dim = TypeParam::dim;
   const int n = Dim == 2 ? 24 : 8;
   auto P = make_particles<Real, Dim>(n, 0.1, 0.45, 3u, 2 * std::size_t(n));
-  CellListOptions<Real, Dim> o;
-  o.radius = Real(0.25);
-  o.skin = Real(0.06);
-  o.boundary[0] = Boundary::periodic;
-  o.lo[0] = 0;
-  o.hi[0] = Real(n * 0.1);
-  CellList<Real, Dim> cl(o);
+  CellList<Real, Dim> cl(periodic_in_x<Real, Dim>(n));
   auto v = P.view();
   const auto archs = available_simd_archs();
   for (std::size_t W : {std::size_t(3), std::size_t(16)}) {

@@ -370,19 +370,18 @@ void CellList<Real, Dim>::fill_cluster_list(ClusterList<Real, Dim>& list, std::s
 #pragma omp for schedule(dynamic, 16)
     for (long long cc = 0; cc < (long long)nclusters; ++cc) {
       const std::size_t c = std::size_t(cc), a = list.first[c], b = list.first[c + 1], len = b - a;
-      std::array<double, Dim> lo, hi;
+      cluster.len = len;
       for (int d = 0; d < Dim; ++d) {
         for (std::size_t i = 0; i < len; ++i) xc[d][i] = double(xr[d][a + i]);
         for (std::size_t i = len; i < len + cluster_scan::padding; ++i) xc[d][i] = std::numeric_limits<double>::infinity();
-        lo[d] = hi[d] = xc[d][0];
+        double& lo = cluster.lo[d];
+        double& hi = cluster.hi[d];
+        lo = hi = xc[d][0];
         for (std::size_t i = 0; i < len; ++i) {
-          lo[d] = std::min(lo[d], xc[d][i]);
-          hi[d] = std::max(hi[d], xc[d][i]);
+          lo = std::min(lo, xc[d][i]);
+          hi = std::max(hi, xc[d][i]);
         }
       }
-      cluster.len = len;
-      cluster.lo = lo;
-      cluster.hi = hi;
       // The stencil of the cluster's cells: one row, columns from those of its first and last.
       const std::size_t j_begin = js.size();
       segments.clear();

@@ -1,9 +1,9 @@
 #pragma once
 // The IMP's passes around each sweep: before it the mid state of the guess, after it the mid
-// state's rates, the residuals and the power sums. Compiled once per SIMD arch like the kernels' sweeps (imp_passes.cpp through
-// impsph_add_simd_sources) and picked at run time by the arch the sweeps use. Every arch gives the
-// same values bit for bit: the same operations in the same order, nothing fused, and the sums
-// added in index order.
+// state's rates, the residuals and the power sums. Compiled once per SIMD arch like the kernels'
+// sweeps (imp_passes.cpp through impsph_add_simd_sources) and picked at run time by the arch the
+// sweeps use. Every arch gives the same values bit for bit: the same operations in the same
+// order, nothing fused, and the sums added in index order.
 #include <array>
 #include <cstddef>
 

@@ -28,8 +28,9 @@
 // owned particles (a cluster; clusters never cross a row of cells, so each is compact), and each
 // of its candidates j is broadcast to all lanes. cluster_list(width) gives, per cluster, the
 // particles within radius + skin of one of its members (positions of the last sort), each once,
-// in groups of one periodic shift, the same on every SIMD arch (the test is compiled per arch). No lane sums are needed: lane l accumulates the
-// sums of particle first + l. Same validity contract as the pair list.
+// in groups of one periodic shift, the same on every SIMD arch (the test is compiled per arch).
+// No lane sums are needed: lane l accumulates the sums of particle first + l. Same validity
+// contract as the pair list.
 //
 // Exceptions: the constructor throws std::invalid_argument for bad options. sort() and build()
 // throw std::invalid_argument for inconsistent sizes or null pointers, NonFinitePosition (a
