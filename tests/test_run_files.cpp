@@ -13,6 +13,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "io/output.hpp"
 #include "run_impsph.hpp"
 
 namespace {
@@ -272,6 +273,83 @@ TEST(OutputDirectory, NonUtf8Path) {
   for (const auto& e : fs::directory_iterator(base)) dirs += e.is_directory();
   EXPECT_EQ(dirs, 1u);
   fs::remove_all(base);
+}
+
+// Links (and other files that are not regular ones of their own) in the output directory are
+// refused, exit 2, and nothing outside --out is written through them: not the lock, not a
+// table, not vtk/.
+TEST(OutputDirectory, LinksInTheOutputDirectoryAreRefused) {
+  const fs::path base = scratch("links"), out = base / "out", victim = base / "victim.txt";
+  const std::string run = "run normal-impact --nx 8 --steps 2 --vtk-every 1 --quiet --overwrite --out " + out.string();
+  const auto reset = [&] {
+    fs::remove_all(base);
+    fs::create_directories(out);
+    std::ofstream(victim) << "precious\n";
+  };
+  const auto expect_refused = [&](const std::string& what, const fs::path& named) {
+    SCOPED_TRACE(what);
+    const auto t0 = std::chrono::steady_clock::now();
+    const Result r = impsph(run);
+    EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 10.0);  // no block
+    EXPECT_EQ(r.code, 2) << r.output;
+    EXPECT_NE(r.output.find(named.string() + " " + what), std::string::npos) << r.output;
+    EXPECT_EQ(slurp(victim), "precious\n");
+    EXPECT_FALSE(fs::is_regular_file(fs::symlink_status(out / "summary.json")));  // no run began
+  };
+  reset();
+  fs::create_symlink(victim, out / ".impsph.lock");
+  expect_refused("is a symbolic link", out / ".impsph.lock");
+  // A dangling link: following it would create the file outside --out.
+  reset();
+  fs::create_symlink(base / "created.txt", out / ".impsph.lock");
+  expect_refused("is a symbolic link", out / ".impsph.lock");
+  EXPECT_FALSE(fs::exists(base / "created.txt"));
+  reset();
+  fs::create_hard_link(victim, out / ".impsph.lock");
+  expect_refused("has 2 hard links", out / ".impsph.lock");
+  reset();
+  ASSERT_EQ(::mkfifo((out / ".impsph.lock").c_str(), 0644), 0);
+  expect_refused("is not a regular file", out / ".impsph.lock");
+  // A run's files, even with --overwrite (which would otherwise remove them).
+  for (const char* name : {"energy.csv", "summary.json", "checkpoint_000001.impsph"}) {
+    reset();
+    fs::create_symlink(victim, out / name);
+    expect_refused("is a symbolic link", out / name);
+  }
+  // vtk/ elsewhere: the snapshots would be written (and old ones removed) there.
+  reset();
+  fs::create_directories(base / "elsewhere");
+  std::ofstream(base / "elsewhere" / "particles_000001.vtp") << "theirs";
+  fs::create_directory_symlink(base / "elsewhere", out / "vtk");
+  expect_refused("is a symbolic link", out / "vtk");
+  EXPECT_EQ(slurp(base / "elsewhere" / "particles_000001.vtp"), "theirs");
+  EXPECT_EQ(std::distance(fs::directory_iterator(base / "elsewhere"), fs::directory_iterator()), 1);
+  // And a run in the cleaned directory works.
+  reset();
+  const Result r = impsph(run);
+  EXPECT_EQ(r.code, 0) << r.output;
+  fs::remove_all(base);
+}
+
+// The writers themselves open without following links: a link put in place of a table, or of an
+// atomically written file, is refused (std::invalid_argument) and its target left alone.
+TEST(OutputDirectory, WritersDoNotFollowLinks) {
+  const fs::path d = scratch("writer_links"), victim = d / "victim.txt";
+  fs::create_directories(d);
+  std::ofstream(victim) << "precious";
+  fs::create_symlink(victim, d / "table.csv");
+  impsph::AppendedFile t("head\n");
+  EXPECT_THROW(t.create(d / "table.csv"), std::invalid_argument);
+  impsph::AppendedFile u("head\n");
+  u.create(d / "real.csv");
+  fs::remove(d / "real.csv");
+  fs::create_symlink(victim, d / "real.csv");  // replaced between two flushes
+  u.add("row\n");
+  EXPECT_THROW(u.flush(false), std::invalid_argument);
+  EXPECT_THROW(impsph::write_file_atomic(d / "table.csv", "x"), std::invalid_argument);
+  EXPECT_EQ(slurp(victim), "precious");
+  EXPECT_TRUE(fs::is_symlink(d / "table.csv"));
+  fs::remove_all(d);
 }
 
 // Temporaries a killed run left behind (NAME.tmpPID) are removed when the directory is next

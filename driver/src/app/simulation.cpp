@@ -248,6 +248,7 @@ class Simulation final : public RunObserver<Real, Dim>, public Persistent {
     if (!comm().root()) return;
     prepare_output_dir(out_);
     lock_ = std::make_unique<DirectoryLock>(out_);
+    check_run_entries(out_);  // before anything there is read, written or removed
     if (restarted_) {  // the tables to continue must be there before anything is changed
       for (Table* t : tables()) t->verify_resumable(source_dir_);
       vtk_.verify_resumable(source_dir_);

@@ -10,16 +10,77 @@
 #include <fmt/format.h>
 #include <fcntl.h>
 #include <sys/file.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 namespace impsph {
 
 namespace fs = std::filesystem;
 
+namespace {
+
+// What makes an existing entry of the output directory one impsph does not write: "" if it
+// is a regular file with no other name, else why not. A link would carry the write outside
+// the directory; a hard-linked file would change under its other names too.
+std::string unwritable_because(const struct stat& st) {
+  if (S_ISLNK(st.st_mode)) return "is a symbolic link";
+  if (!S_ISREG(st.st_mode)) return "is not a regular file";
+  if (st.st_nlink > 1) return fmt::format("has {} hard links (writing it would change the others too)", st.st_nlink);
+  return "";
+}
+
+[[noreturn]] void refuse(const fs::path& path, const std::string& why) {
+  throw std::invalid_argument(fmt::format(
+      "{} {}: impsph writes only regular files of its own in the output directory; remove it, or choose another --out",
+      path.string(), why));
+}
+
+// Opens a file of the output directory for writing without following a symbolic link
+// (O_NOFOLLOW: a link planted in the directory cannot redirect the write), and refuses
+// (std::invalid_argument) a link, anything but a regular file, or a hard-linked one. O_NONBLOCK:
+// a FIFO in its place is refused, not waited on.
+int open_output_file(const fs::path& path, int flags, const char* verb = "write") {
+  struct stat st {};
+  if (::lstat(path.c_str(), &st) == 0) {
+    const std::string why = unwritable_because(st);
+    if (!why.empty()) refuse(path, why);
+  }
+  const int fd = ::open(path.c_str(), flags | O_NOFOLLOW | O_NONBLOCK | O_CLOEXEC, 0644);
+  if (fd < 0) {
+    const int e = errno;
+    if (e == ELOOP) refuse(path, "is a symbolic link");
+    throw std::runtime_error(fmt::format("cannot {} {}: {}", verb, path.string(), std::strerror(e)));
+  }
+  if (::fstat(fd, &st) != 0 || !unwritable_because(st).empty()) {
+    const std::string why = unwritable_because(st);
+    ::close(fd);
+    refuse(path, why.empty() ? "cannot be examined" : why);
+  }
+  return fd;
+}
+
+}  // namespace
+
 void write_file_atomic(const fs::path& path, const std::string& content, bool sync) {
   const fs::path tmp = path.string() + fmt::format(".tmp{}", ::getpid());
-  std::FILE* f = std::fopen(tmp.c_str(), "wb");
-  if (!f) throw std::runtime_error(fmt::format("cannot write {}: {}", tmp.string(), std::strerror(errno)));
+  // The file itself is replaced by a rename, which never follows a link; one in its place is
+  // still refused, as for the files written in place.
+  struct stat st {};
+  if (::lstat(path.c_str(), &st) == 0 && (S_ISLNK(st.st_mode) || !S_ISREG(st.st_mode)))
+    refuse(path, unwritable_because(st));
+  // A fresh temporary: whatever has its name (a link, another file's hard link) is unlinked, and
+  // O_EXCL | O_NOFOLLOW create it anew or fail.
+  ::unlink(tmp.c_str());
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0644);
+  std::FILE* f = fd >= 0 ? ::fdopen(fd, "wb") : nullptr;
+  if (!f) {
+    const int e = errno;
+    if (fd >= 0) {
+      ::close(fd);
+      std::remove(tmp.c_str());
+    }
+    throw std::runtime_error(fmt::format("cannot write {}: {}", tmp.string(), std::strerror(e)));
+  }
   const bool wrote = std::fwrite(content.data(), 1, content.size(), f) == content.size();
   const int write_errno = errno;
   const bool flushed = std::fflush(f) == 0 && (!sync || ::fsync(::fileno(f)) == 0);
@@ -49,8 +110,7 @@ void prepare_output_dir(const fs::path& dir) {
 
 DirectoryLock::DirectoryLock(const fs::path& dir) {
   const fs::path path = dir / lock_file_name;
-  fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
-  if (fd_ < 0) throw std::runtime_error(fmt::format("cannot create {}: {}", path.string(), std::strerror(errno)));
+  fd_ = open_output_file(path, O_RDWR | O_CREAT, "create");
   if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
     const int e = errno;
     char buf[32] = {};
@@ -140,6 +200,14 @@ std::vector<fs::path> run_files(const fs::path& dir) {
     if (snapshot_step(n) >= 0) out.push_back(dir / "vtk" / n);
   std::sort(out.begin(), out.end());
   return out;
+}
+
+void check_run_entries(const fs::path& dir) {
+  struct stat st {};
+  const fs::path vtk = dir / "vtk";
+  if (::lstat(vtk.c_str(), &st) == 0 && S_ISLNK(st.st_mode)) refuse(vtk, "is a symbolic link");
+  for (const auto& p : run_files(dir))
+    if (::lstat(p.c_str(), &st) == 0 && (S_ISLNK(st.st_mode) || !S_ISREG(st.st_mode))) refuse(p, unwritable_because(st));
 }
 
 void remove_run_files(const fs::path& dir) {
@@ -240,8 +308,7 @@ void AppendedFile::create(const fs::path& path) {
   path_ = path;
   {
     Fd f;
-    f.fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-    if (f.fd < 0) throw std::runtime_error(fmt::format("cannot write {}: {}", path.string(), std::strerror(errno)));
+    f.fd = open_output_file(path, O_WRONLY | O_CREAT | O_TRUNC);
   }
   flush(false);  // everything so far (the header and any rows) is still buffered
 }
@@ -284,8 +351,7 @@ void AppendedFile::resume(const fs::path& path, const fs::path& source, std::uin
   std::error_code ec;
   const bool same = fs::exists(path, ec) && fs::equivalent(path, source, ec);
   Fd f;
-  f.fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_CLOEXEC, 0644);
-  if (f.fd < 0) throw std::runtime_error(fmt::format("cannot write {}: {}", path.string(), std::strerror(errno)));
+  f.fd = open_output_file(path, O_WRONLY | O_CREAT);
   if ((!same && !write_all(f.fd, prefix, 0)) || !write_all(f.fd, footer_, length) ||
       ::ftruncate(f.fd, off_t(length + footer_.size())) != 0)
     throw std::runtime_error(fmt::format("cannot write {}: {}", path.string(), std::strerror(errno)));
@@ -299,8 +365,7 @@ void AppendedFile::flush(bool sync) {
   if (path_.empty()) throw std::logic_error("AppendedFile::flush before create or resume");
   if (pending_.empty() && !sync) return;
   Fd f;
-  f.fd = ::open(path_.c_str(), O_WRONLY | O_CLOEXEC);
-  if (f.fd < 0) throw std::runtime_error(fmt::format("cannot write {}: {}", path_.string(), std::strerror(errno)));
+  f.fd = open_output_file(path_, O_WRONLY);
   const std::string tail = pending_ + footer_;
   bool ok = write_all(f.fd, tail, written_) && ::ftruncate(f.fd, off_t(written_ + tail.size())) == 0;
   if (ok && sync) ok = ::fsync(f.fd) == 0;

@@ -15,7 +15,8 @@ namespace impsph {
 
 // Writes content to path atomically (a temporary renamed into place; sync: fsync before the
 // rename, so it survives a power loss too); throws std::runtime_error naming the path and the
-// reason.
+// reason, std::invalid_argument when path is a symbolic link or not a regular file. The files
+// of the output directory, here and in AppendedFile, are opened without following links.
 void write_file_atomic(const std::filesystem::path& path, const std::string& content, bool sync = true);
 
 // Creates the directory if needed and checks that it is writable; throws std::runtime_error.
@@ -28,7 +29,9 @@ struct OutputInUse : std::invalid_argument {
 
 // An exclusive lock on a run's output directory for the run's life: flock(2) on
 // DIR/.impsph.lock, which records the holder's pid. The lock goes with the process (also on
-// kill -9); the file stays. Throws OutputInUse naming the other process when it is held.
+// kill -9); the file stays. Throws OutputInUse naming the other process when it is held, and
+// std::invalid_argument when the lock is a symbolic link or not a regular file of its own (it
+// is opened without following links: nothing outside DIR is written).
 class DirectoryLock {
  public:
   explicit DirectoryLock(const std::filesystem::path& dir);
@@ -54,6 +57,10 @@ std::string snapshot_piece_name(long step, int rank);
 // The files a run leaves in dir (summary.json, the tables, particles.pvd, vtk/ snapshots,
 // checkpoints); nothing else the directory holds.
 std::vector<std::filesystem::path> run_files(const std::filesystem::path& dir);
+// Refuses (std::invalid_argument) a dir whose run files are symbolic links or not regular
+// files, or whose vtk/ is a link: a run writes and removes them, and through a link that would
+// reach outside dir.
+void check_run_entries(const std::filesystem::path& dir);
 // Removes them (and vtk/ if that leaves it empty); throws std::runtime_error.
 void remove_run_files(const std::filesystem::path& dir);
 // Removes the temporaries (NAME.tmpPID) a killed run left in dir and dir/vtk; returns how many.

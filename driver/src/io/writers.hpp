@@ -240,7 +240,13 @@ class VtkSeries final : public Persistent, public RunObserver<Real, Dim> {
       }
       for (const std::string& file : files) {
         const fs::path from = source_dir / file, to = dir_ / file;
-        if (fs::exists(to, ec)) continue;
+        // Not through a link in vtk/ (it would reach outside the directory).
+        const fs::file_status st = fs::symlink_status(to, ec);
+        if (fs::is_symlink(st) || (fs::exists(st) && !fs::is_regular_file(st)))
+          throw std::invalid_argument(fmt::format("{} is a symbolic link or not a regular file: impsph writes only "
+                                                  "regular files of its own in the output directory",
+                                                  to.string()));
+        if (fs::exists(st)) continue;
         fs::create_hard_link(from, to, ec);
         if (ec) fs::copy_file(from, to, ec);
         if (ec)
