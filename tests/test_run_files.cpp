@@ -177,6 +177,37 @@ TEST(OutputDirectory, AnotherRunsResultsNeedOverwrite) {
   fs::remove_all(out);
 }
 
+// --overwrite removes every file another run wrote, also those the new run does not write: a
+// scene with an exact solution leaves error.csv, which a later run of a scene without one must
+// not keep beside its own tables. Every file a run with all its writers on leaves is one of its
+// run files.
+TEST(OutputDirectory, OverwriteRemovesEveryFileOfTheOtherRun) {
+  const fs::path out = scratch("overwrite_all");
+  Result r = impsph("run acoustic-wave --nx 16 --steps 2 --log-residuals --vtk-every 1 --checkpoint-every 1 --quiet "
+                    "--out " + out.string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  ASSERT_TRUE(fs::exists(out / "error.csv"));
+  std::vector<fs::path> written;
+  for (const auto& e : fs::recursive_directory_iterator(out))
+    if (!e.is_directory() && e.path().filename() != impsph::lock_file_name) written.push_back(e.path());
+  std::sort(written.begin(), written.end());
+  EXPECT_EQ(written, impsph::run_files(out));
+  r = impsph("run normal-impact --nx 8 --steps 2 --quiet --overwrite --out " + out.string());
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_FALSE(fs::exists(out / "error.csv"));
+  EXPECT_FALSE(fs::exists(out / "residuals.csv"));
+  EXPECT_FALSE(fs::exists(out / "vtk"));
+  EXPECT_TRUE(checkpoints(out).empty());
+  // A directory that holds only a stale error.csv holds another run's results too.
+  fs::remove_all(out);
+  fs::create_directories(out);
+  std::ofstream(out / "error.csv") << "step,t,t_c0,u_l2,rho_l2\n";
+  r = impsph("run normal-impact --nx 8 --steps 2 --quiet --out " + out.string());
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("holds another run's results (error.csv)"), std::string::npos) << r.output;
+  fs::remove_all(out);
+}
+
 // A restart into its own directory continues it: the later checkpoints and snapshots of the
 // abandoned continuation go, the tables are cut back to the checkpoint and continue, and end
 // equal to the uninterrupted run's.

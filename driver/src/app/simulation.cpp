@@ -418,8 +418,8 @@ class Simulation final : public RunObserver<Real, Dim>, public Persistent {
                         {"simd_arch", simd_arch()},
                         {"threads", omp_get_max_threads()},
                         {"ranks", comm().size()}};
-    write_file_atomic(out_ / "summary.json", j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) + "\n",
-                      sync);
+    write_file_atomic(out_ / file_name(RunFile::summary),
+                      j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) + "\n", sync);
   }
 
   // Over all ranks (summed once, at the start: migration moves particles, it never makes any).

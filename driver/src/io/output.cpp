@@ -193,8 +193,7 @@ std::string snapshot_piece_name(long step, int rank) { return fmt::format("parti
 std::vector<fs::path> run_files(const fs::path& dir) {
   std::vector<fs::path> out;
   for (const auto& n : names_in(dir))
-    if (n == "summary.json" || n == "energy.csv" || n == "solver.csv" || n == "residuals.csv" || n == "particles.pvd" ||
-        checkpoint_step(n) >= 0)
+    if (std::find(run_file_names.begin(), run_file_names.end(), n) != run_file_names.end() || checkpoint_step(n) >= 0)
       out.push_back(dir / n);
   for (const auto& n : names_in(dir / "vtk"))
     if (snapshot_step(n) >= 0) out.push_back(dir / "vtk" / n);
@@ -207,7 +206,8 @@ void check_run_entries(const fs::path& dir) {
   const fs::path vtk = dir / "vtk";
   if (::lstat(vtk.c_str(), &st) == 0 && S_ISLNK(st.st_mode)) refuse(vtk, "is a symbolic link");
   for (const auto& p : run_files(dir))
-    if (::lstat(p.c_str(), &st) == 0 && (S_ISLNK(st.st_mode) || !S_ISREG(st.st_mode))) refuse(p, unwritable_because(st));
+    if (::lstat(p.c_str(), &st) == 0 && (S_ISLNK(st.st_mode) || !S_ISREG(st.st_mode)))
+      refuse(p, unwritable_because(st));
 }
 
 void remove_run_files(const fs::path& dir) {

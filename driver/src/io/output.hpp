@@ -3,6 +3,7 @@
 // and renamed into place, so a reader (or a crash, or a full disk) never sees a half-written one;
 // the tables and particles.pvd grow by appending (AppendedFile). The output directory is locked
 // for a run (DirectoryLock).
+#include <array>
 #include <cstdint>
 #include <filesystem>
 #include <stdexcept>
@@ -44,6 +45,15 @@ class DirectoryLock {
 };
 inline constexpr const char* lock_file_name = ".impsph.lock";
 
+// The files a run writes in its directory besides its checkpoints and vtk/ snapshots. This is
+// the one list of them: every writer takes its file's name from here (a Table is made with a
+// RunFile, not a free name), and run_files() lists these names, so --overwrite removes every
+// file a run can write and a new writer cannot be left out.
+enum class RunFile { summary, energy, solver, residuals, errors, pvd, count };
+inline constexpr std::array<const char*, std::size_t(RunFile::count)> run_file_names{
+    "summary.json", "energy.csv", "solver.csv", "residuals.csv", "error.csv", "particles.pvd"};
+inline const char* file_name(RunFile f) { return run_file_names[std::size_t(f)]; }
+
 // The checkpoint file of a step, and the step of a checkpoint file name (-1: not one).
 std::string checkpoint_name(long step);
 long checkpoint_step(const std::string& file_name);
@@ -54,8 +64,8 @@ long snapshot_step(const std::string& file_name);  // also of a .pvtp and of its
 std::string parallel_snapshot_name(long step);
 std::string snapshot_piece_name(long step, int rank);
 
-// The files a run leaves in dir (summary.json, the tables, particles.pvd, vtk/ snapshots,
-// checkpoints); nothing else the directory holds.
+// The files a run leaves in dir (run_file_names, vtk/ snapshots, checkpoints); nothing else
+// the directory holds.
 std::vector<std::filesystem::path> run_files(const std::filesystem::path& dir);
 // Refuses (std::invalid_argument) a dir whose run files are symbolic links or not regular
 // files, or whose vtk/ is a link: a run writes and removes them, and through a link that would

@@ -57,7 +57,7 @@ inline constexpr const char* error_header = "step,t,t_c0,u_l2,rho_l2";
 // after it, so the continued table equals the uninterrupted run's byte for byte.
 class Table : public Persistent {
  public:
-  Table(std::string file, const char* header) : file_(std::move(file)), rows_(std::string(header) + "\n") {}
+  Table(RunFile file, const char* header) : file_(file_name(file)), rows_(std::string(header) + "\n") {}
   void add_row(const std::string& row) {
     if (!muted_) rows_.add(row + "\n");
   }
@@ -97,7 +97,7 @@ template <class Real, int Dim>
 class EnergyTable final : public Table, public RunObserver<Real, Dim> {
  public:
   // time_unit: t_c0 = t / time_unit.
-  explicit EnergyTable(double c0, double length) : Table("energy.csv", energy_header), c0_(c0), length_(length) {}
+  explicit EnergyTable(double c0, double length) : Table(RunFile::energy, energy_header), c0_(c0), length_(length) {}
   // The row of step 0 (a fresh run).
   void start(const RunLoop<Real, Dim>& loop) { row(loop, 0.0, Powers{}, 0, 0.0); }
   void on_step(const RunLoop<Real, Dim>& loop, const StepReport& r, double dt) override {
@@ -120,7 +120,7 @@ class EnergyTable final : public Table, public RunObserver<Real, Dim> {
 template <class Real, int Dim>
 class SolverTable final : public Table, public RunObserver<Real, Dim> {
  public:
-  SolverTable() : Table("solver.csv", solver_header) {}
+  SolverTable() : Table(RunFile::solver, solver_header) {}
   void on_step(const RunLoop<Real, Dim>& loop, const StepReport& r, double dt) override {
     add_row(fmt::format("{},{},{},{:.9e},{:.9e},{:.9e},{},{:.17g},{},{},{},{:.17g},{}", loop.clock.step, r.iters,
                         r.sweeps, r.residual, r.residual_max, r.residual_power, r.converged ? 1 : 0, r.relax_factor,
@@ -131,7 +131,7 @@ class SolverTable final : public Table, public RunObserver<Real, Dim> {
 template <class Real, int Dim>
 class ResidualLog final : public Table, public RunObserver<Real, Dim> {
  public:
-  explicit ResidualLog(bool enabled) : Table("residuals.csv", residual_header), enabled_(enabled) {}
+  explicit ResidualLog(bool enabled) : Table(RunFile::residuals, residual_header), enabled_(enabled) {}
   void on_iteration(long step, int it, double r) override {
     if (enabled_) add_row(fmt::format("{},{},{:.9e}", step, it, r));
   }
@@ -173,7 +173,7 @@ template <class Real, int Dim>
 class ErrorTable final : public Table, public RunObserver<Real, Dim> {
  public:
   ErrorTable(ExactSolution exact, double c0, double length)
-      : Table("error.csv", error_header), exact_(std::move(exact)), c0_(c0), length_(length) {}
+      : Table(RunFile::errors, error_header), exact_(std::move(exact)), c0_(c0), length_(length) {}
   bool enabled() const { return bool(exact_); }
   // The row of step 0 (a fresh run).
   void start(const RunLoop<Real, Dim>& loop) {
@@ -210,17 +210,17 @@ class VtkSeries final : public Persistent, public RunObserver<Real, Dim> {
 
   // A fresh run: particles.pvd in the output directory.
   void create() {
-    if (enabled()) pvd_.create(dir_ / "particles.pvd");
+    if (enabled()) pvd_.create(dir_ / file_name(RunFile::pvd));
   }
   // A restart: particles.pvd continued from the checkpointed run's in source_dir; in another
   // directory the snapshots it lists are linked (or copied) into vtk/ too.
   void resume(const fs::path& source_dir) {
     if (!enabled() && saved_[0] == 0) return;
     if (saved_[0] == 0) {  // the checkpointed run wrote no snapshots
-      pvd_.create(dir_ / "particles.pvd");
+      pvd_.create(dir_ / file_name(RunFile::pvd));
       return;
     }
-    pvd_.resume(dir_ / "particles.pvd", source_dir / "particles.pvd", saved_[0], saved_[1]);
+    pvd_.resume(dir_ / file_name(RunFile::pvd), source_dir / file_name(RunFile::pvd), saved_[0], saved_[1]);
     std::error_code ec;
     if (fs::equivalent(dir_, source_dir, ec)) return;
     const std::string text = pvd_.read_content();
@@ -256,7 +256,7 @@ class VtkSeries final : public Persistent, public RunObserver<Real, Dim> {
   }
 
   void verify_resumable(const fs::path& source_dir) const {
-    if (saved_[0] > 0) pvd_.verify(source_dir / "particles.pvd", saved_[0], saved_[1]);
+    if (saved_[0] > 0) pvd_.verify(source_dir / file_name(RunFile::pvd), saved_[0], saved_[1]);
   }
 
   void on_step(const RunLoop<Real, Dim>& loop, const StepReport&, double) override {
