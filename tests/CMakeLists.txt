@@ -19,7 +19,7 @@ set_tests_properties(InstalledPackage.ConsumerBuildsAndRuns PROPERTIES
 if(TARGET impsph_driver)
   add_executable(driver_tests test_eos.cpp test_integrators.cpp test_anderson.cpp test_cli.cpp test_reliability.cpp
                               test_golden.cpp test_solvers.cpp test_step_control.cpp test_run_files.cpp
-                              test_periodic.cpp test_scenes.cpp test_selection.cpp)
+                              test_periodic.cpp test_scenes.cpp test_selection.cpp test_preconditioner.cpp)
   target_link_libraries(driver_tests PRIVATE impsph_driver GTest::gtest GTest::gtest_main)
   target_compile_definitions(driver_tests PRIVATE IMPSPH_EXE="$<TARGET_FILE:impsph>"
                                                  IMPSPH_GOLDEN_DIR="${CMAKE_CURRENT_SOURCE_DIR}/golden"

@@ -385,12 +385,13 @@ class Simulation final : public RunObserver<Real, Dim>, public Persistent {
     const long steps = loop.clock.step;
     nlohmann::json params = nlohmann::json::parse(config_to_json(cfg_));
     params.erase("out");
+    const double wall = wall_before_ + seconds_since(wall0_);
     nlohmann::json j = {{"scheme", cfg_.integrator.scheme},
                         {"params", params},
                         {"particles", total_particles()},
                         {"steps", steps},
                         {"sweeps", st.sweeps},
-                        {"wall_s", wall_before_ + seconds_since(wall0_)},
+                        {"wall_s", wall},
                         {"drift_state", (l.now.total() - l.E0) / es},
                         {"drift_int", (l.integrated() - l.E0) / es},
                         {"max_state_vs_int", l.max_state_vs_int},
@@ -415,11 +416,27 @@ class Simulation final : public RunObserver<Real, Dim>, public Persistent {
                         {"dt_min_used", loop.control.cfl_min_used()},
                         {"cfl_mean", loop.control.cfl_mean()},
                         {"max_momentum", l.momentum_scale > 0 ? l.max_momentum / l.momentum_scale : l.max_momentum},
+                        {"preconditioner", is_implicit(cfg_.integrator.scheme) ? cfg_.solver.preconditioner : "none"},
+                        {"multigrid_setups", st.work.setups},
+                        {"krylov_iterations", st.work.krylov},
+                        {"preconditioner_applies", st.work.applies},
+                        {"preconditioner_share", wall > 0 ? st.work.preconditioner_s / wall : 0.0},
+                        {"work_per_t_c0", work_per_t_c0(st, run_.time_in_units(loop.clock.t))},
                         {"simd_arch", simd_arch()},
                         {"threads", omp_get_max_threads()},
                         {"ranks", comm().size()}};
     write_file_atomic(out_ / file_name(RunFile::summary),
                       j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) + "\n", sync);
+  }
+
+  // Sweeps plus the preconditioner's time counted in sweeps (its wall time over the mean wall time
+  // of one evaluation of the map in the same run), per unit t c0: work that compares across
+  // CFLs and preconditioners on one machine (docs/solver.md).
+  static double work_per_t_c0(const RunStats& st, double t_c0) {
+    if (!(t_c0 > 0)) return 0;
+    const double per_sweep = st.sweeps > 0 ? st.work.evaluations_s / double(st.sweeps) : 0;
+    const double pc = per_sweep > 0 ? st.work.preconditioner_s / per_sweep : 0;
+    return (double(st.sweeps) + pc) / t_c0;
   }
 
   // Over all ranks (summed once, at the start: migration moves particles, it never makes any).

@@ -13,14 +13,17 @@
 // the power residual <= tol_power.
 #include <algorithm>
 #include <array>
+#include <chrono>
 #include <cmath>
 #include <limits>
 #include <string>
 #include <type_traits>
+#include <utility>
 
 #include "integrators/imp_passes.hpp"
 #include "integrators/integrator.hpp"
 #include "model/midpoint.hpp"
+#include "preconditioners/acoustic_schur.hpp"
 
 namespace impsph {
 
@@ -56,10 +59,28 @@ class ImpIntegrator final : public Integrator<typename M::real_type, M::dim> {
     grad_ = P.add_vector("imp.grad_p", Keep::scratch);
     div_ = P.add("imp.div_u", Keep::scratch);
     solver_ = make_solver<Real>(spec.solver, P, Dim + 1);
+    if (spec.solver.preconditioner == "schur") {
+      if (P.comm().distributed())
+        throw std::invalid_argument("--preconditioner schur is not available in distributed runs (mpirun -np > 1) yet");
+      schur_ = std::make_unique<AcousticSchur<Real, Dim>>();
+    } else if (spec.solver.preconditioner != "none") {
+      throw std::invalid_argument("unknown preconditioner '" + spec.solver.preconditioner + "'");
+    }
   }
 
   long sweeps() const override { return nb_.sweeps(); }
   long sorts() const override { return nb_.sorts(); }
+  SolverWork work() const override {
+    SolverWork w;
+    w.krylov = solver_->counts().krylov;
+    w.evaluations_s = evaluations_s_;
+    if (schur_) {
+      w.applies = schur_->applies();
+      w.setups = schur_->setups();
+      w.preconditioner_s = schur_->seconds();
+    }
+    return w;
+  }
 
   StepReport step(Particles<Real, Dim>& P, double dt) override {
     StepReport rep;
@@ -67,6 +88,11 @@ class ImpIntegrator final : public Integrator<typename M::real_type, M::dim> {
     int it = 0;
     FixedPointProblem<Real> pb = problem(P, dt);
     pb.evaluate = [&] { evaluate(P, dt, it); };
+    ++step_index_;
+    if (schur_)
+      pb.precondition = [&](const Block<Real>& r, const Block<Real>& out) {
+        precondition(P, dt, r, out);
+      };
     solver_->start(pb);
     const SolverCounts before = solver_->counts();
     bool evaluated = false;  // the solver left G(z) evaluated at its new iterate
@@ -118,11 +144,49 @@ class ImpIntegrator final : public Integrator<typename M::real_type, M::dim> {
   // G at the present guess: the mid state, one sweep at its positions, the rates, powers and
   // residuals (kept in last_ and last_powers_).
   void evaluate(Particles<Real, Dim>& P, double dt, int it) {
+    const auto t0 = std::chrono::steady_clock::now();
     build_mid_state(P, dt, it);
     const VectorId<Dim>& xs = cfg_.positions == MidPositions::mid ? x_mid_ : P.x();
     nb_.prepare(P, xs);
     model_.operators(nb_, P, xs, u_mid_, vol_, p_mid_, grad_, div_);
     last_ = rates_and_residuals(P, dt, last_powers_);
+    evaluations_s_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  }
+
+  // out = P^-1 r by the acoustic Schur complement, linearised at the step's start (positions,
+  // densities): set up at the first application of a step, and again after a sort within it
+  // (which reorders the particles the assembled operators index).
+  void precondition(Particles<Real, Dim>& P, double dt, const Block<Real>& r, const Block<Real>& out) {
+    if (schur_step_ != step_index_ || schur_sorts_ != nb_.sorts()) {
+      const std::size_t n = P.size();
+      SchurState<Real, Dim> s;
+      s.n = n;
+      s.x = std::as_const(P)[P.x()];
+      s.rho = std::as_const(P)[P.rho()];
+      s.m = std::as_const(P)[P.m()];
+      s.c2.resize(n);
+      double volume = 0;
+      for (std::size_t i = 0; i < n; ++i) {
+        s.c2[i] = model_.eos.sound_speed2(double(s.rho[i]));
+        volume += double(s.m[i]) / double(s.rho[i]);
+      }
+      s.theta = 0.5 * dt;
+      s.spacing = std::pow(volume / double(n), 1.0 / Dim);
+      try {
+        schur_->setup(s, nb_.pairs(s.x, n), model_.kernel);
+      } catch (const std::domain_error& e) {
+        throw Diverged(e.what());
+      }
+      schur_step_ = step_index_;
+      schur_sorts_ = nb_.sorts();
+    }
+    std::array<const Real*, Dim> ru;
+    std::array<Real*, Dim> ou;
+    for (int k = 0; k < Dim; ++k) {
+      ru[std::size_t(k)] = r.c[std::size_t(k)];
+      ou[std::size_t(k)] = out.c[std::size_t(k)];
+    }
+    schur_->apply(ru, r.c[std::size_t(Dim)], ou, out.c[std::size_t(Dim)]);
   }
 
   // The weights of the acoustic energy norm, and the rule's domain: rho_n+1 = rho_n + dt d must
@@ -216,6 +280,9 @@ class ImpIntegrator final : public Integrator<typename M::real_type, M::dim> {
   VectorId<Dim> a_, a_star_, x_mid_, u_mid_, grad_;
   FieldId d_, d_star_, rho_mid_, p_mid_, vol_, resid_, div_;
   std::unique_ptr<FixedPointSolver<Real>> solver_;
+  std::unique_ptr<AcousticSchur<Real, Dim>> schur_;
+  long step_index_ = 0, schur_step_ = -1, schur_sorts_ = -1;
+  double evaluations_s_ = 0;
   ResidualStats last_;
   Powers last_powers_;
 };

@@ -18,6 +18,28 @@
 
 namespace impsph {
 
+// Work besides the sweeps' count (the implicit schemes' Krylov solver and preconditioner), as
+// totals since construction or, in a StepReport, over a step's attempts.
+struct SolverWork {
+  long krylov = 0;                // Krylov (GMRES) iterations
+  long applies = 0;               // preconditioner applications
+  long setups = 0;                // preconditioner set-ups (assembly, lines, coarse grid)
+  double preconditioner_s = 0;    // wall time in the preconditioner (set-ups and applications)
+  double evaluations_s = 0;       // wall time in the map's evaluations (mid state, sweep, residuals)
+  SolverWork operator-(const SolverWork& o) const {
+    return {krylov - o.krylov, applies - o.applies, setups - o.setups, preconditioner_s - o.preconditioner_s,
+            evaluations_s - o.evaluations_s};
+  }
+  SolverWork& operator+=(const SolverWork& o) {
+    krylov += o.krylov;
+    applies += o.applies;
+    setups += o.setups;
+    preconditioner_s += o.preconditioner_s;
+    evaluations_s += o.evaluations_s;
+    return *this;
+  }
+};
+
 struct StepReport {
   int iters = 1;              // fixed-point iterations (explicit schemes: 1)
   long sweeps = 0;            // rate-operator evaluations in this step
@@ -30,6 +52,7 @@ struct StepReport {
   long sorts = 0;             // neighbour-list sorts in this step
   SolverCounts solver;        // the solver's restarts and backtracks in this step
   int rejected = 0;           // attempts rejected before this one (adaptive step control)
+  SolverWork work;            // over the step's attempts
 };
 
 template <class Real, int Dim>
@@ -42,6 +65,7 @@ class Integrator {
   // Sweeps and sorts since construction (a step that throws has still cost them).
   virtual long sweeps() const = 0;
   virtual long sorts() const = 0;
+  virtual SolverWork work() const { return {}; }
   // Called after every fixed-point iteration with (iteration, residual) when set.
   std::function<void(int, double)> on_iteration;
 };

@@ -48,7 +48,8 @@ class Persistent {
 
 inline constexpr const char* energy_header = "step,t,t_c0,dt,Ek,Ec,E,Ek_int,Ec_int,E_int,Pk,Pc,iters,residual";
 inline constexpr const char* solver_header =
-    "step,iters,sweeps,residual,residual_max,residual_power,converged,relax_factor,sorts,restarts,backtracks,dt,rejected";
+    "step,iters,sweeps,residual,residual_max,residual_power,converged,relax_factor,sorts,restarts,backtracks,dt,rejected,"
+    "krylov_iterations,preconditioner_applies";
 inline constexpr const char* residual_header = "step,iter,residual";
 inline constexpr const char* error_header = "step,t,t_c0,u_l2,rho_l2";
 
@@ -122,9 +123,10 @@ class SolverTable final : public Table, public RunObserver<Real, Dim> {
  public:
   SolverTable() : Table(RunFile::solver, solver_header) {}
   void on_step(const RunLoop<Real, Dim>& loop, const StepReport& r, double dt) override {
-    add_row(fmt::format("{},{},{},{:.9e},{:.9e},{:.9e},{},{:.17g},{},{},{},{:.17g},{}", loop.clock.step, r.iters,
+    add_row(fmt::format("{},{},{},{:.9e},{:.9e},{:.9e},{},{:.17g},{},{},{},{:.17g},{},{},{}", loop.clock.step, r.iters,
                         r.sweeps, r.residual, r.residual_max, r.residual_power, r.converged ? 1 : 0, r.relax_factor,
-                        r.sorts, r.solver.restarts, r.solver.backtracks, dt, r.rejected));
+                        r.sorts, r.solver.restarts, r.solver.backtracks, dt, r.rejected, r.work.krylov,
+                        r.work.applies));
   }
 };
 

@@ -4,6 +4,7 @@
 //   T pressure(T rho)
 //   double density(double p)                               the inverse of pressure (NaN if none)
 //   double specific_energy(double rho)                     e_c = int p / rho^2, zero at rho0
+//   double sound_speed2(double rho)                        dp/drho
 //   T energy_consistent_pressure(T rho_a, T rho_b)         rho_a rho_b (e_c(b) - e_c(a)) / (b - a)
 // The last is removable-singular at rho_a = rho_b and must be evaluated without cancellation.
 #include <stdexcept>

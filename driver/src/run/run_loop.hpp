@@ -45,6 +45,7 @@ struct RunStats {
   long sweeps = 0, sorts = 0, unconverged = 0, iters_total = 0;
   int iters_max = 0;
   double worst_residual = 0;
+  SolverWork work;  // since the run (or its restart) began: not checkpointed
 };
 
 // The step size of the next attempt. Adaptive: halved after a rejected attempt, doubled after
@@ -205,6 +206,7 @@ class RunLoop {
   StepReport step(double cap) {
     int rejected = 0;
     const long sweeps0 = integrator_.sweeps(), sorts0 = integrator_.sorts();
+    const SolverWork work0 = integrator_.work();
     for (;;) {
       const double dt = control.next(cap);
       P_.save(snapshot_);
@@ -229,6 +231,7 @@ class RunLoop {
       rep.rejected = rejected;
       rep.sweeps = integrator_.sweeps() - sweeps0;
       rep.sorts = integrator_.sorts() - sorts0;
+      rep.work = integrator_.work() - work0;
       control.accept(dt);
       book(rep, dt);
       return rep;
@@ -267,6 +270,7 @@ class RunLoop {
     ledger.now = model_.energies(P_);
     stats.sweeps += rep.sweeps;
     stats.sorts += rep.sorts;
+    stats.work += rep.work;
     stats.iters_total += rep.iters;
     stats.iters_max = std::max(stats.iters_max, rep.iters);
     stats.unconverged += rep.converged ? 0 : 1;

@@ -41,7 +41,7 @@ namespace {
 template <class Real>
 class Anderson final : public FixedPointSolver<Real> {
  public:
-  Anderson(FieldStore<Real>& store, int components, int depth, double damping)
+  Anderson(FieldStore<Real>& store, int components, int depth, double damping, bool preconditioned)
       : store_(store), k_(components), m_(depth), beta_(damping), gram_(depth, depth) {
     auto alloc = [&](const std::string& name) {
       std::vector<FieldId> b;
@@ -55,6 +55,13 @@ class Anderson final : public FixedPointSolver<Real> {
       f_[b] = alloc("f" + std::to_string(b));
     }
     g_prev_ = alloc("g_prev");
+    if (preconditioned) {
+      for (const char* name : {"pre_r", "pre_out"}) {
+        Fields f;
+        for (int c = 0; c < k_; ++c) f.push_back(store.add(std::string("anderson.") + name + "." + std::to_string(c), Keep::scratch));
+        (name[4] == 'r' ? pre_r_ : pre_out_) = f;
+      }
+    }
   }
 
   void start(const FixedPointProblem<Real>& problem) override {
@@ -82,7 +89,9 @@ class Anderson final : public FixedPointSolver<Real> {
       for (int c = 0; c < k_; ++c) z.c[std::size_t(c)][i] = Real(double(zb[std::size_t(c)][i]) / w[std::size_t(c)]);
   }
 
-  bool update(const Block<Real>& z, const Block<Real>& g, int, double) override {
+  bool update(const Block<Real>& z, const Block<Real>& g_map, int, double) override {
+    // Preconditioned, the accelerated map is z + P^-1 (G(z) - z), whose fixed point is G's.
+    const Block<Real> g = problem_.precondition && !pre_r_.empty() ? preconditioned_map(z, g_map) : g_map;
     const int slot = head_;
     const bool push = have_prev_;
     // f_k-1 and z_k-1 are in buffer cur_; f_k and z_k go there too (in place) unless it holds
@@ -141,6 +150,26 @@ class Anderson final : public FixedPointSolver<Real> {
     std::vector<Real*> p;
     for (const FieldId id : f) p.push_back(store_.data(id));
     return p;
+  }
+
+  // z + P^-1 (g - z), in pre_out_.
+  Block<Real> preconditioned_map(const Block<Real>& z, const Block<Real>& g) {
+    const Block<Real> r{ptrs(pre_r_), z.n}, out{ptrs(pre_out_), z.n};
+    const long long n = (long long)z.n;
+    for (int c = 0; c < k_; ++c) {
+      const Real *zc = z.c[std::size_t(c)], *gc = g.c[std::size_t(c)];
+      Real* rc = r.c[std::size_t(c)];
+#pragma omp parallel for schedule(static)
+      for (long long i = 0; i < n; ++i) rc[i] = gc[i] - zc[i];
+    }
+    problem_.precondition(r, out);
+    for (int c = 0; c < k_; ++c) {
+      const Real* zc = z.c[std::size_t(c)];
+      Real* oc = out.c[std::size_t(c)];
+#pragma omp parallel for schedule(static)
+      for (long long i = 0; i < n; ++i) oc[i] += zc[i];
+    }
+    return out;
   }
 
   // Valid history slots, oldest first.
@@ -295,6 +324,7 @@ class Anderson final : public FixedPointSolver<Real> {
   std::vector<Fields> dF_, dE_;  // ring buffers of differences (weighted): dF, dG - (1 - beta) dF
   std::array<Fields, 2> z_, f_;  // z_k and f_k (weighted) in buffer cur_, the best in best_buf_
   Fields g_prev_;                // G_k (weighted)
+  Fields pre_r_, pre_out_;       // preconditioned: G(z) - z, then z + P^-1 (G(z) - z)
   int cur_ = 0, best_buf_ = -1;
   Eigen::MatrixXd gram_;  // dF_i . dF_j, indexed by ring slot
   int count_ = 0, head_ = 0;
@@ -310,7 +340,8 @@ class Anderson final : public FixedPointSolver<Real> {
 template <class Real>
 std::unique_ptr<FixedPointSolver<Real>> make_anderson(const SolverSettings& s, FieldStore<Real>& store,
                                                       int components) {
-  return std::make_unique<Anderson<Real>>(store, components, s.anderson_depth, s.anderson_damping);
+  return std::make_unique<Anderson<Real>>(store, components, s.anderson_depth, s.anderson_damping,
+                                          s.preconditioner != "none");
 }
 
 template std::unique_ptr<FixedPointSolver<float>> make_anderson(const SolverSettings&, FieldStore<float>&, int);

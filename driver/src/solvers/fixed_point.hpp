@@ -40,12 +40,17 @@ struct FixedPointProblem {
   // The weighted 2-norm of G(z) - z below which the caller will stop (0: unknown), so that a
   // solver does not solve its inner problems more tightly than that.
   double target_norm = 0;
+  // out = P^-1 r, an approximate inverse of I - G'(z) on the unknowns' (unweighted) arrays
+  // (empty: none). Solvers apply it where they would otherwise use the bare residual: Newton
+  // as GMRES's right preconditioner, Anderson on the map z + P^-1 (G(z) - z).
+  std::function<void(const Block<Real>& r, const Block<Real>& out)> precondition;
 };
 
 struct SolverCounts {
   long restarts = 0;    // history cleared after residual growth or stagnation
   long dropped = 0;     // history columns dropped for conditioning
   long backtracks = 0;  // halvings to stay in the map's domain
+  long krylov = 0;      // Krylov (GMRES) iterations
 };
 
 template <class Real>
@@ -68,6 +73,7 @@ struct SolverEntry {
   const char* description;
 };
 const std::vector<SolverEntry>& solvers();
+const std::vector<SolverEntry>& preconditioners();
 
 // A solver for K components of store.size() values; it registers its history in store.
 template <class Real>

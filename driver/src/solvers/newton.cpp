@@ -1,5 +1,7 @@
 // Jacobian-free Newton-Krylov for z = G(z): Newton on F(z) = G(z) - z, each Newton step
 //   solve J_F(z) delta = -F(z) by restarted GMRES(m),   J_F v = (G(z + eps v) - G(z)) / eps - v,
+// right-preconditioned when the problem has a preconditioner (flexible GMRES: delta = Z y with
+// z_j = P^-1 v_j, so P may change between products, as an inexact cycle does),
 // with the Eisenstat-Walker forcing term (choice 2) as the GMRES tolerance, then a backtracking
 // line search on |F| along delta that also halves the step until the trial point lies in the
 // map's domain (the IMP: every rho_n+1 > 0).
@@ -32,7 +34,7 @@ namespace {
 template <class Real>
 class NewtonKrylov final : public FixedPointSolver<Real> {
  public:
-  NewtonKrylov(FieldStore<Real>& store, int components, int krylov_dim)
+  NewtonKrylov(FieldStore<Real>& store, int components, int krylov_dim, bool preconditioned)
       : store_(store), k_(components), m_(krylov_dim) {
     auto alloc = [&](const std::string& name) {
       std::vector<FieldId> b;
@@ -44,6 +46,11 @@ class NewtonKrylov final : public FixedPointSolver<Real> {
     g0_ = alloc("g0");
     step_ = alloc("delta");
     best_ = alloc("best");
+    // Flexible GMRES keeps the preconditioned directions beside the Arnoldi basis.
+    if (preconditioned) {
+      for (int j = 0; j < m_; ++j) zbasis_.push_back(alloc("pz" + std::to_string(j)));
+      unweighted_ = alloc("r");
+    }
   }
 
   void start(const FixedPointProblem<Real>& problem) override {
@@ -203,6 +210,27 @@ class NewtonKrylov final : public FixedPointSolver<Real> {
     }
   }
 
+  // out = w P^-1 (v / w): the preconditioner in the weighted variables.
+  void precondition(const Fields& v, const Fields& out, std::size_t n) {
+    const std::vector<double>& w = problem_.weights;
+    const auto vp = ptrs(v), up = ptrs(unweighted_), op = ptrs(out);
+    const long long nn = (long long)n;
+    for (int c = 0; c < k_; ++c) {
+      const Real* vc = vp[std::size_t(c)];
+      Real* uc = up[std::size_t(c)];
+      const double inv = 1.0 / w[std::size_t(c)];
+#pragma omp parallel for schedule(static)
+      for (long long i = 0; i < nn; ++i) uc[i] = Real(double(vc[i]) * inv);
+    }
+    problem_.precondition(Block<Real>{up, n}, Block<Real>{op, n});
+    for (int c = 0; c < k_; ++c) {
+      Real* oc = op[std::size_t(c)];
+      const double wc = w[std::size_t(c)];
+#pragma omp parallel for schedule(static)
+      for (long long i = 0; i < nn; ++i) oc[i] = Real(double(oc[i]) * wc);
+    }
+  }
+
   // |v|, then v /= |v|.
   double normalise(const Fields& v, std::size_t n) const {
     const auto p = ptrs(v);
@@ -266,7 +294,10 @@ class NewtonKrylov final : public FixedPointSolver<Real> {
       int used = 0;
       for (int j = 0; j < m_; ++j) {
         const Fields& next = basis_[std::size_t(j) + 1];
-        jacobian_times(z, g, basis_[std::size_t(j)], next, znorm);
+        const bool right = problem_.precondition && !zbasis_.empty();
+        if (right) precondition(basis_[std::size_t(j)], zbasis_[std::size_t(j)], n);
+        jacobian_times(z, g, right ? zbasis_[std::size_t(j)] : basis_[std::size_t(j)], next, znorm);
+        ++counts_.krylov;
         std::vector<std::vector<Real*>> prev;
         for (int i = 0; i <= j; ++i) prev.push_back(ptrs(basis_[std::size_t(i)]));
         for (int pass = 0; pass < 2; ++pass) {
@@ -301,8 +332,10 @@ class NewtonKrylov final : public FixedPointSolver<Real> {
         y[std::size_t(i)] = H[std::size_t(i)][std::size_t(i)] != 0 ? s / H[std::size_t(i)][std::size_t(i)] : 0.0;
       }
       {
+        // delta += Z y (flexible: the preconditioned directions), or V y.
+        const std::vector<Fields>& dirs = problem_.precondition && !zbasis_.empty() ? zbasis_ : basis_;
         std::vector<std::vector<Real*>> bs;
-        for (int j = 0; j < used; ++j) bs.push_back(ptrs(basis_[std::size_t(j)]));
+        for (int j = 0; j < used; ++j) bs.push_back(ptrs(dirs[std::size_t(j)]));
         block_ops::add_combination(ptrs(step_), bs, y, n);
       }
       const double res = std::fabs(e[std::size_t(used)]);
@@ -354,8 +387,8 @@ class NewtonKrylov final : public FixedPointSolver<Real> {
   FieldStore<Real>& store_;
   int k_, m_;
   FixedPointProblem<Real> problem_;
-  std::vector<Fields> basis_;
-  Fields z0_, g0_, step_, best_;
+  std::vector<Fields> basis_, zbasis_;
+  Fields z0_, g0_, step_, best_, unweighted_;
   double prev_norm_ = -1, eta_prev_ = eta_first;
   SolverCounts counts_;
 };
@@ -365,7 +398,7 @@ class NewtonKrylov final : public FixedPointSolver<Real> {
 template <class Real>
 std::unique_ptr<FixedPointSolver<Real>> make_newton(const SolverSettings& s, FieldStore<Real>& store,
                                                     int components) {
-  return std::make_unique<NewtonKrylov<Real>>(store, components, s.krylov_dim);
+  return std::make_unique<NewtonKrylov<Real>>(store, components, s.krylov_dim, s.preconditioner != "none");
 }
 
 template std::unique_ptr<FixedPointSolver<float>> make_newton(const SolverSettings&, FieldStore<float>&, int);

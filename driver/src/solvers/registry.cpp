@@ -20,11 +20,25 @@ const std::vector<SolverEntry>& solvers() {
   return list;
 }
 
-std::vector<std::string> solver_names() {
+namespace {
+std::vector<std::string> names_of(const std::vector<SolverEntry>& entries) {
   std::vector<std::string> n;
-  for (const auto& s : solvers()) n.push_back(s.name);
+  for (const auto& e : entries) n.push_back(e.name);
   return n;
 }
+}  // namespace
+
+std::vector<std::string> solver_names() { return names_of(solvers()); }
+
+const std::vector<SolverEntry>& preconditioners() {
+  static const std::vector<SolverEntry> list = {
+      {"none", "the fixed-point map as it is"},
+      {"schur", "the acoustic Schur complement, by one line-smoothed two-level cycle (preconditioners/)"},
+  };
+  return list;
+}
+
+std::vector<std::string> preconditioner_names() { return names_of(preconditioners()); }
 
 template <class Real>
 std::unique_ptr<FixedPointSolver<Real>> make_solver(const SolverSettings& s, FieldStore<Real>& store, int components) {

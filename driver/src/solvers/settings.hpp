@@ -21,9 +21,11 @@ struct SolverSettings {
   int anderson_depth = 20;
   double anderson_damping = 0.7;
   int krylov_dim = 30;  // Newton-Krylov: GMRES restart length
+  std::string preconditioner = "none";
 };
 
 std::vector<std::string> solver_names();
+std::vector<std::string> preconditioner_names();
 
 inline const options::Table<SolverSettings>& solver_options() {
   using S = SolverSettings;
@@ -65,6 +67,10 @@ inline const options::Table<SolverSettings>& solver_options() {
     t.push_back(options::number("krylov-dim", &S::krylov_dim, "Newton-Krylov: GMRES restart length")
                     .require<long long>([](long long v) { return v >= 1 && v <= 200; }, "be in [1, 200]")
                     .when_given(only_with("krylov-dim", newton, "--solver newton")));
+    const auto krylov = [](const S& s) { return s.solver == "anderson" || s.solver == "newton"; };
+    t.push_back(options::choice("preconditioner", &S::preconditioner, options::same_names(preconditioner_names()),
+                                "IMP: preconditioner of the fixed-point equations (docs/solver.md)")
+                    .when_given(only_with("preconditioner", krylov, "--solver anderson or newton")));
     return t;
   }();
   return rows;

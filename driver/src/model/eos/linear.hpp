@@ -24,6 +24,9 @@ struct LinearEos {
   // The density at pressure p.
   double density(double p) const { return double(rho0) + p / (double(c0) * double(c0)); }
 
+  // dp/drho: the squared sound speed (the implicit step's acoustic preconditioner).
+  double sound_speed2(double) const { return double(c0) * double(c0); }
+
   // e_c = c0^2 (ln(rho/rho0) + rho0/rho - 1) = c0^2 (log1p(y) - y/(1+y)), y = rho/rho0 - 1.
   // Near rho0 the two terms cancel to y^2/2: below |y| = 1e-2 the series
   // sum_{k>=2} (-1)^k (k-1)/k y^k (truncated after y^9, remainder < 1e-16 relative) is used.

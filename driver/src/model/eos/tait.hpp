@@ -36,6 +36,12 @@ struct TaitEos {
     return T(B_) * expm1_of(T(gamma) * log1p_of((rho - T(rho0)) / T(rho0)));
   }
 
+  // dp/drho = c0^2 (rho/rho0)^(gamma - 1): the squared sound speed (the implicit step's acoustic
+  // preconditioner).
+  double sound_speed2(double rho) const {
+    return double(c0) * double(c0) * std::pow(rho / double(rho0), double(gamma) - 1);
+  }
+
   // The density at pressure p (NaN where p <= -B: no density holds that tension).
   double density(double p) const {
     return double(rho0) * std::exp(std::log1p(p / double(B_)) / double(gamma));

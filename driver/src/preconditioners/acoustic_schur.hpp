@@ -1,0 +1,93 @@
+#pragma once
+// The acoustic Schur-complement preconditioner of the IMP's fixed-point equations
+// (docs/solver.md, docs/schur.md).
+//
+// Linearised at the step's start (densities rho, volumes V = m / rho, c^2 = dp/drho, positions
+// held), the map (a, d) -> (a*, d*) has the Jacobian J = [[0, -theta rho^-1 G c^2], [-theta rho D, 0]],
+// theta = dt/2, G and D the gradient and divergence of the skew-adjoint pair, assembled from the
+// same pairs and kernel the sweep uses. apply() approximates (I - J)^-1 r by eliminating the
+// velocity part:
+//   K y = diag(V/rho) r_d + theta G^T (V r_u),   dd = y / c^2,   da = r_u - theta rho^-1 G y,
+//   K = diag(V / (rho c^2)) + theta^2 G^T diag(V/rho) G,
+// the Schur complement I - theta^2 rho D rho^-1 G c^2 in its symmetric positive form (V D = -G^T V).
+//
+// K y = b is solved approximately by one symmetric two-level cycle:
+// - smoothing: damped block Jacobi over lines of particles along each axis in turn, each line's
+//   block of K factorised exactly (banded Cholesky). Lines, because the wide SPH gradient
+//   annihilates (-1)^i f(j) for any f on a lattice: K has O(N) near-null modes that are rough
+//   across the lines, which no polynomial smoother tells from the smooth ones and no small
+//   coarse space holds (docs/schur.md has the measurements);
+// - coarse grid: aggregates of 4^Dim particle spacings, piecewise constant, K_c = P^T K P
+//   factorised exactly (sparse Cholesky).
+// Every sum runs in a fixed order: results do not depend on the thread count.
+#include <array>
+#include <chrono>
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "particles/neighbourhood.hpp"
+
+namespace impsph {
+
+// What the preconditioner is built from: the state at the linearisation point.
+template <class Real, int Dim>
+struct SchurState {
+  std::size_t n = 0;
+  std::array<const Real*, Dim> x{};
+  const Real* rho = nullptr;
+  const Real* m = nullptr;
+  std::vector<double> c2;  // dp/drho of every particle
+  double theta = 0;        // dt / 2
+  double spacing = 0;      // the particle spacing (lines and aggregates are measured in it)
+};
+
+template <class Real, int Dim>
+class AcousticSchur {
+ public:
+  AcousticSchur();
+  ~AcousticSchur();
+  AcousticSchur(const AcousticSchur&) = delete;
+  AcousticSchur& operator=(const AcousticSchur&) = delete;
+
+  // grad_factor(r2): F with grad_i W_ij = F (r_i - r_j). Throws std::domain_error when a
+  // factorisation fails (a c^2 or density that is not positive, or a singular block).
+  template <class Kernel>
+  void setup(const SchurState<Real, Dim>& s, const NeighbourPairs<Dim>& pairs, const Kernel& kernel) {
+    const auto t0 = std::chrono::steady_clock::now();
+    std::vector<double> factor(pairs.j.size());
+    for (std::size_t p = 0; p < pairs.j.size(); ++p) {
+      double r2 = 0;
+      for (int k = 0; k < Dim; ++k) r2 += pairs.r[p][std::size_t(k)] * pairs.r[p][std::size_t(k)];
+      factor[p] = double(kernel.grad_factor(Real(r2)));
+    }
+    assemble(s, pairs, factor);
+    seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  }
+
+  // out = P^-1 r, r = (r_u, r_d) in the unknowns' units (rates); out may not alias r.
+  void apply(const std::array<const Real*, Dim>& r_u, const Real* r_d, const std::array<Real*, Dim>& out_u,
+             Real* out_d);
+
+  std::size_t size() const;
+  std::size_t coarse_size() const;
+  long setups() const { return setups_; }
+  long applies() const { return applies_; }
+  double seconds() const { return seconds_; }  // in setup() and apply()
+
+  // y = K x (for tests and benchmarks).
+  void apply_schur(const double* x, double* y);
+  // y ~ K^-1 b by the two-level cycle.
+  void cycle(const double* b, double* y);
+
+ private:
+  void assemble(const SchurState<Real, Dim>& s, const NeighbourPairs<Dim>& pairs, const std::vector<double>& factor);
+
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+  long setups_ = 0, applies_ = 0;
+  double seconds_ = 0;
+};
+
+}  // namespace impsph
