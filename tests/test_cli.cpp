@@ -185,6 +185,16 @@ INSTANTIATE_TEST_SUITE_P(
                       BadInput{"acoustic-wave --amplitude -1e-3", "--amplitude"},
                       BadInput{"acoustic-wave --mode 0", "--mode"},
                       BadInput{"acoustic-wave --mode 9 --nx 16", "--mode 9"},
+                      // 2 mode would overflow an int and pass the check.
+                      BadInput{"acoustic-wave --mode 1073741824", "--mode 1073741824 needs"},
+                      BadInput{"acoustic-wave --mode 2147483647", "--mode 2147483647 needs"},
+                      // The EOS overflows at any density change: every residual NaN.
+                      BadInput{"normal-impact --eos tait --gamma 1e300", "--gamma must be at most 100"},
+                      BadInput{"normal-impact --eos tait --gamma 101", "--gamma must be at most 100"},
+                      // Options that would change nothing: refused, not ignored.
+                      BadInput{"normal-impact --scheme rk4 --log-residuals", "--log-residuals applies to the IMP"},
+                      BadInput{"normal-impact --keep-checkpoints 2", "--keep-checkpoints applies to runs with"},
+                      BadInput{"normal-impact --rebalance-threshold 0.5", "--rebalance-threshold applies to"},
                       BadInput{"acoustic-wave --nx 4", "periodic box"},
                       BadInput{"normal-impact --amplitude 1e-3", "--amplitude applies to the scene acoustic-wave, not normal-impact"},
                       BadInput{"taylor-green --mode 2", "--mode applies to the scene acoustic-wave, not taylor-green"},
@@ -227,6 +237,37 @@ TEST(Cli, DefaultsOfOtherSchemesAreNotRefused) {
   const Result r = impsph("run normal-impact --nx 8 --steps 2 --scheme heun --quiet --out " + out.string());
   EXPECT_EQ(r.code, 0) << r.output;
   fs::remove_all(out);
+}
+
+// Output that cannot be written to stdout is a failure, not exit 0.
+TEST(Cli, InfoToAFullDeviceFails) {
+  for (const char* args : {"info", "--version", "--help"}) {
+    const std::string cmd = std::string(IMPSPH_EXE) + " " + args + " 2>&1 >/dev/full";
+    FILE* p = popen(cmd.c_str(), "r");
+    ASSERT_NE(p, nullptr);
+    std::string out;
+    char buf[4096];
+    while (std::fgets(buf, sizeof buf, p)) out += buf;
+    const int status = pclose(p);
+    ASSERT_TRUE(WIFEXITED(status)) << args;
+    EXPECT_EQ(WEXITSTATUS(status), 1) << args << ": " << out;
+    EXPECT_NE(out.find("cannot write the standard output"), std::string::npos) << args << ": " << out;
+  }
+  EXPECT_EQ(impsph("info").code, 0);
+}
+
+// An unknown IMPSPH_SIMD is bad input: said once, before the output directory is touched.
+TEST(Cli, UnknownSimdArchIsOneMessage) {
+  const fs::path out = scratch("simd");
+  for (const std::string& args : {"run normal-impact --nx 8 --steps 1 --quiet --out " + out.string(), std::string("info")}) {
+    const Result r = impsph::test::run_impsph(args, "IMPSPH_SIMD=avx9000 ");
+    EXPECT_EQ(r.code, 2) << args << ": " << r.output;
+    const std::string msg = "unknown SIMD arch 'avx9000'";
+    const auto first = r.output.find(msg);
+    EXPECT_NE(first, std::string::npos) << r.output;
+    EXPECT_EQ(r.output.find(msg, first + 1), std::string::npos) << args << ": said twice:\n" << r.output;
+    EXPECT_FALSE(fs::exists(out)) << args;
+  }
 }
 
 TEST(Cli, MissingOutIsBadInput) {

@@ -11,6 +11,7 @@
 #include <gtest/gtest.h>
 
 #include "impsph/operators.hpp"
+#include "integrators/settings.hpp"
 #include "run_impsph.hpp"
 
 namespace {
@@ -29,6 +30,15 @@ void PrintTo(const GoldenCase& c, std::ostream* os) { *os << c.name; }
 std::string trim(const std::string& s) {
   const auto b = s.find_first_not_of(" \t"), e = s.find_last_not_of(" \t");
   return b == std::string::npos ? "" : s.substr(b, e - b + 1);
+}
+
+// The --scheme of a case's arguments (the default when none is given).
+std::string scheme_of(const std::string& args) {
+  std::stringstream ss(args);
+  std::string scheme = impsph::IntegratorSettings{}.scheme;
+  for (std::string w; ss >> w;)
+    if (w == "--scheme") ss >> scheme;
+  return scheme;
 }
 
 std::vector<GoldenCase> read_cases() {
@@ -57,7 +67,9 @@ TEST_P(Golden, TablesMatchByteForByte) {
     const fs::path a = scratch("golden_a_" + c.name), b = scratch("golden_b_" + c.name);
     const std::string env = "IMPSPH_SIMD=" + arch + " ";
     fs::path produced = a;
-    std::string args = "run " + c.args + " --quiet --log-residuals --out " + a.string();
+    // Residuals are the IMP's iterations: an explicit scheme has none, and refuses --log-residuals.
+    const bool implicit = impsph::is_implicit(scheme_of(c.args));
+    std::string args = "run " + c.args + " --quiet" + (implicit ? " --log-residuals" : "") + " --out " + a.string();
     if (c.restart_step > 0) args += " --checkpoint-every " + std::to_string(c.restart_step);
     auto r = impsph::test::run_impsph(args, env);
     ASSERT_EQ(r.code, 0) << r.output;
@@ -68,7 +80,14 @@ TEST_P(Golden, TablesMatchByteForByte) {
       ASSERT_EQ(r.code, 0) << r.output;
       produced = b;
     }
+    if (!implicit) {  // the recorded log of an explicit run, if any, holds the header alone
+      EXPECT_FALSE(fs::exists(produced / "residuals.csv"));
+      if (fs::exists(expected / "residuals.csv")) {
+        EXPECT_EQ(slurp(expected / "residuals.csv"), "step,iter,residual\n");
+      }
+    }
     for (const char* table : {"energy.csv", "solver.csv", "residuals.csv"}) {
+      if (!implicit && std::string(table) == "residuals.csv") continue;
       const std::string want = slurp(expected / table), got = slurp(produced / table);
       ASSERT_FALSE(want.empty()) << table;
       EXPECT_TRUE(want == got) << c.name << "/" << table << " differs from the golden file " << (expected / table)

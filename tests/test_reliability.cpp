@@ -51,7 +51,13 @@ class Restart : public ::testing::TestWithParam<SchemeCase> {};
 TEST_P(Restart, ContinuesBitForBit) {
   const fs::path full = scratch(std::string("full_") + GetParam().name);
   const fs::path again = scratch(std::string("again_") + GetParam().name);
-  const std::string common = std::string("--steps 24 --log-residuals --quiet ") + GetParam().args;
+  // Residuals are the IMP's iterations: an explicit scheme refuses --log-residuals.
+  std::stringstream words(GetParam().args);
+  std::string scheme = impsph::IntegratorSettings{}.scheme;
+  for (std::string w; words >> w;)
+    if (w == "--scheme") words >> scheme;
+  const bool implicit = impsph::is_implicit(scheme);
+  const std::string common = std::string("--steps 24 --quiet ") + (implicit ? "--log-residuals " : "") + GetParam().args;
   ASSERT_EQ(impsph("run " + common + " --checkpoint-every 8 --out " + full.string()), 0);
   ASSERT_TRUE(fs::exists(full / "checkpoint_000008.impsph"));
   std::string log;
@@ -60,6 +66,7 @@ TEST_P(Restart, ContinuesBitForBit) {
       << log;
   for (const char* f : {"energy.csv", "solver.csv", "residuals.csv", "error.csv"}) {
     if (std::string(f) == "error.csv" && !fs::exists(full / f)) continue;  // a scene without an exact solution
+    if (std::string(f) == "residuals.csv" && !implicit) continue;
     const std::string a = slurp(full / f), b = slurp(again / f);
     EXPECT_FALSE(a.empty()) << f;
     EXPECT_EQ(a, b) << f << " differs after the restart";
@@ -260,8 +267,8 @@ TEST(CommandLine, HostileArgumentsGiveCleanErrors) {
 }
 
 // Every option, given alone, is either accepted or refused with a message that names it, in
-// every combination of scheme, solver, relaxation, step control, scene and EOS; and each is
-// accepted in at least one (no option that can never be given).
+// every combination of scheme, solver, relaxation, step control, scene, EOS and checkpointing;
+// and each is accepted in at least one (no option that can never be given).
 TEST(Options, EveryOptionSaysWhereItApplies) {
   std::vector<impsph::RunConfig> runs;
   for (const std::string scheme : {"imp-geometric", "rk4"})
@@ -269,16 +276,18 @@ TEST(Options, EveryOptionSaysWhereItApplies) {
       for (auto relax : {impsph::Relaxation::fixed, impsph::Relaxation::automatic})
         for (auto control : {impsph::DtControl::adaptive, impsph::DtControl::fixed})
           for (const std::string& scene : impsph::scene_names())
-            for (const std::string eos : {"linear", "tait"}) {
-              impsph::RunConfig c;
-              c.integrator.scheme = scheme;
-              c.solver.solver = impsph::is_implicit(scheme) ? solver : "relax";
-              c.solver.relax = relax;
-              c.run.dt_control = control;
-              c.scene.name = scene;
-              c.model.eos = eos;
-              runs.push_back(c);
-            }
+            for (const std::string eos : {"linear", "tait"})
+              for (const long checkpoint_every : {0L, 10L}) {
+                impsph::RunConfig c;
+                c.integrator.scheme = scheme;
+                c.solver.solver = impsph::is_implicit(scheme) ? solver : "relax";
+                c.solver.relax = relax;
+                c.run.dt_control = control;
+                c.scene.name = scene;
+                c.model.eos = eos;
+                c.output.checkpoint_every = checkpoint_every;
+                runs.push_back(c);
+              }
   for (const auto& r : impsph::all_options()) {
     int accepted = 0;
     for (const auto& c : runs) {
@@ -298,18 +307,22 @@ TEST(Options, ApplicabilityOfGivenOptions) {
   impsph::RunConfig c;
   c.integrator.scheme = "heun";
   EXPECT_NO_THROW(impsph::check_applicable(c, {}));
-  EXPECT_NO_THROW(impsph::check_applicable(c, {"--cfl", "--nx", "--log-residuals"}));
-  for (const char* o : {"--alpha", "--positions", "--tol", "--anderson-depth", "--mindec", "--solver"})
+  EXPECT_NO_THROW(impsph::check_applicable(c, {"--cfl", "--nx"}));
+  for (const char* o : {"--alpha", "--positions", "--tol", "--anderson-depth", "--mindec", "--solver", "--log-residuals"})
     EXPECT_THROW(impsph::check_applicable(c, {o}), std::invalid_argument) << o;
   c.integrator.scheme = "imp-geometric";
   c.solver.solver = "relax";
-  EXPECT_NO_THROW(impsph::check_applicable(c, {"--alpha", "--positions", "--tol", "--relax"}));
+  EXPECT_NO_THROW(impsph::check_applicable(c, {"--alpha", "--positions", "--tol", "--relax", "--log-residuals"}));
   EXPECT_THROW(impsph::check_applicable(c, {"--anderson-damping"}), std::invalid_argument);
   c.solver.solver = "anderson";
   EXPECT_NO_THROW(impsph::check_applicable(c, {"--anderson-damping", "--tol"}));
   EXPECT_THROW(impsph::check_applicable(c, {"--alpha"}), std::invalid_argument);
   c.run.dt_control = impsph::DtControl::fixed;
   EXPECT_THROW(impsph::check_applicable(c, {"--dt-min"}), std::invalid_argument);
+  // --keep-checkpoints of a run that writes none would change nothing.
+  EXPECT_THROW(impsph::check_applicable(c, {"--keep-checkpoints"}), std::invalid_argument);
+  c.output.checkpoint_every = 10;
+  EXPECT_NO_THROW(impsph::check_applicable(c, {"--keep-checkpoints"}));
 }
 
 // A solver's history (Keep::step_history) is not reordered by a step's first sort, where nothing

@@ -72,10 +72,11 @@ class Ranks(unittest.TestCase):
             for k, (x, y) in enumerate(zip(ra, rb)):
                 self.assertLessEqual(abs(x[c] - y[c]), bound, f"{what}: {name} in row {k}: {x[c]!r} vs {y[c]!r}")
 
-    def agree(self, name, args, rel, ranks=(2, 3)):
+    def agree(self, name, args, rel, ranks=(2, 3), distributed=()):
+        """distributed: options of distributed runs only, given to np > 1 (np 1 refuses them)."""
         one = self.run_ok(1, args, name)
         for r in ranks:
-            other = self.run_ok(r, args, name)
+            other = self.run_ok(r, args + list(distributed), name)
             self.assert_close(one / "energy.csv", other / "energy.csv", rel, f"{name} np 1 vs np {r}")
             s = json.loads((other / "summary.json").read_text())
             self.assertEqual(s["status"], "ok")
@@ -103,8 +104,13 @@ class Ranks(unittest.TestCase):
         # Threshold 0: a new partition at nearly every step's first sort (any imbalance), so
         # particles migrate between ranks many times; the results must not notice.
         self.agree("rebalance", ["taylor-green", "--nx", "16", "--cfl", "2", "--steps", "6", "--tol", "1e-10",
-                                 "--solver", "anderson", "--dt-control", "fixed", "--rebalance-threshold", "0"],
-                   1e-12)
+                                 "--solver", "anderson", "--dt-control", "fixed"], 1e-12,
+                   distributed=["--rebalance-threshold", "0"])
+        # On one process it would change nothing: refused, once.
+        r = mpirun(1, ["run", "taylor-green", "--nx", "8", "--rebalance-threshold", "0", "--quiet", "--out",
+                       str(self.root / "one_process_threshold")])
+        self.assertEqual(r.returncode, 2, r.stderr)
+        self.assertEqual(r.stderr.count("--rebalance-threshold applies to distributed runs"), 1, r.stderr)
         r = mpirun(2, ["run", "taylor-green", "--nx", "8", "--rebalance-threshold", "-1", "--quiet", "--out",
                        str(self.root / "bad_threshold")])
         self.assertEqual(r.returncode, 2, r.stderr)

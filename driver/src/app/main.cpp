@@ -3,7 +3,9 @@
 // Under mpirun every rank runs this: the options, the checks and the errors are the same on every
 // rank (an error found on some ranks only is raised on all, parallel/collective.hpp), so rank 0
 // alone prints, and every rank exits with the same status.
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <iostream>
 #include <new>
 #include <string>
@@ -59,7 +61,14 @@ int run_command(int argc, char** argv) {
 
 int main(int argc, char** argv) {
   impsph::start_parallel(argc, argv);
-  const int code = run_command(argc, argv);
+  int code = run_command(argc, argv);
+  // What went to the standard output (info, --help, --version) must have arrived: a full disk
+  // or a closed pipe is a failure, not exit 0.
+  if (std::fflush(stdout) != 0 || std::ferror(stdout)) {
+    const int e = errno;
+    std::fprintf(stderr, "impsph: cannot write the standard output: %s\n", std::strerror(e ? e : EIO));
+    if (code == impsph::exit_code::ok) code = impsph::exit_code::failure;
+  }
   impsph::end_parallel();
   return code;
 }

@@ -47,7 +47,16 @@ const std::vector<OptionGroup>& option_groups() {
     g.push_back({"solver", "the IMP's fixed-point solver", options::bind(solver_options(), &R::solver)});
     g.push_back({"neighbours", "neighbour search", options::bind(neighbour_options(), &R::neighbours)});
     g.push_back({"machine", "numerics and machine", options::bind(machine_options(), &R::machine)});
-    g.push_back({"output", "output", options::bind(output_options(), &R::output)});
+    auto output = options::bind(output_options(), &R::output);
+    for (auto& r : output)
+      if (r.name == "log-residuals")  // the IMP's iterations: an explicit scheme has none to log
+        r.when_given([](const R& c) {
+          return is_implicit(c.integrator.scheme) ? std::string()
+                                                  : "--log-residuals applies to the IMP schemes (" +
+                                                        implicit_scheme_names() + "), not --scheme " +
+                                                        c.integrator.scheme;
+        });
+    g.push_back({"output", "output", std::move(output)});
     g.push_back({"limits", "bounds on a run's work", options::bind(limit_options(), &R::limits)});
     return g;
   }();

@@ -481,7 +481,7 @@ class Simulation final : public RunObserver<Real, Dim>, public Persistent {
     try {
       save_summary();
     } catch (const std::exception& e) {
-      std::fprintf(stderr, "impsph: %s\n", e.what());
+      if (message_ != e.what()) std::fprintf(stderr, "impsph: %s\n", e.what());  // else it is said below
       if (code_ == exit_code::ok || code_ == exit_code::interrupted) code_ = exit_code::failure;
     }
     if (!comm().root()) return;
@@ -526,6 +526,14 @@ int run_typed(const RunConfig& cfg, const CheckpointReader* ck, std::vector<std:
 int dispatch(const RunConfig& cfg, const CheckpointReader* ck, const std::vector<std::string>& given) {
   validate(cfg);
   check_applicable(cfg, given);
+  // Rules of the process rather than the configuration (options::Row cannot see them).
+  if (!world().distributed() && std::find(given.begin(), given.end(), "--rebalance-threshold") != given.end())
+    throw std::invalid_argument(
+        "--rebalance-threshold applies to distributed runs (under mpirun, on more than one process), not a run on "
+        "one process");
+  // An unknown IMPSPH_SIMD is bad input: refused here, once, before the output directory is
+  // touched (the arch is otherwise first asked for when summary.json is written).
+  simd_arch();
   std::vector<std::string> warnings;
   if (cfg.machine.threads > machine_cores()) {
     warnings.push_back(fmt::format("--threads {} is more than the {} cores of this machine: the threads share them "

@@ -20,6 +20,8 @@
 #include <type_traits>
 #include <utility>
 
+#include <fmt/format.h>
+
 #include "integrators/imp_passes.hpp"
 #include "integrators/integrator.hpp"
 #include "model/midpoint.hpp"
@@ -104,8 +106,7 @@ class ImpIntegrator final : public Integrator<typename M::real_type, M::dim> {
       // A residual this large means the iterate is no longer a state of the fluid (velocity
       // errors a million times c0): stop instead of iterating on garbage.
       if (!std::isfinite(r.p95) || !std::isfinite(r.max) || r.max > 1e6)
-        throw Diverged("fixed-point iteration " + std::to_string(it) + " diverged (largest residual " +
-                       std::to_string(r.max) + ")");
+        throw Diverged(fmt::format("fixed-point iteration {} diverged (largest residual {:.3g})", it, r.max));
       rep.powers = last_powers_;
       rep.residual = r.p95;
       rep.residual_max = r.max;

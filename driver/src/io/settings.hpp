@@ -33,6 +33,11 @@ inline const options::Table<OutputSettings>& output_options() {
                     .restartable());
     t.push_back(options::number("keep-checkpoints", &S::keep_checkpoints, "keep the newest K checkpoints (0: all)")
                     .require<long long>([](long long v) { return v >= 0; }, "be >= 0")
+                    .when_given([](const S& s) {
+                      return s.checkpoint_every > 0 ? std::string()
+                                                    : "--keep-checkpoints applies to runs with --checkpoint-every N > "
+                                                      "0, not one that writes no checkpoints";
+                    })
                     .restartable());
     t.push_back(options::flag("overwrite", &S::overwrite,
                               "replace the files of another run in --out (otherwise such a directory is refused)")

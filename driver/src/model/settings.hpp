@@ -23,6 +23,10 @@ inline const options::Table<ModelSettings>& model_options() {
     t.push_back(options::choice("eos", &S::eos, options::same_names(eos_names()), "equation of state"));
     t.push_back(options::number("gamma", &S::gamma, "tait: the exponent gamma")
                     .require<double>([](double v) { return std::isfinite(v) && v > 1; }, "be a finite number > 1")
+                    // Liquids have gamma near 7. Far above, (rho/rho0)^gamma and the EOS's series
+                    // overflow at the smallest density change, and every residual is NaN.
+                    .require<double>([](double v) { return !(v > 100); },
+                                     "be at most 100 (liquids: about 7; larger ones overflow the EOS)")
                     .when_given([](const S& s) {
                       return s.eos == "tait" ? std::string() : "--gamma applies to --eos tait, not " + s.eos;
                     }));

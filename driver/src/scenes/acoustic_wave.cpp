@@ -14,9 +14,10 @@
 namespace impsph {
 
 Scene acoustic_wave(const SceneParams& p) {
-  if (2 * p.mode > p.nx)
+  // mode > nx / 2, not 2 mode > nx: that would overflow for a mode above INT_MAX / 2 and pass.
+  if (p.mode > p.nx / 2)
     throw std::invalid_argument(fmt::format(
-        "acoustic-wave: --mode {} needs at least 2 particles a wavelength (--nx >= {})", p.mode, 2 * p.mode));
+        "acoustic-wave: --mode {} needs at least 2 particles a wavelength (--nx >= {})", p.mode, 2LL * p.mode));
   const double pi = 3.14159265358979323846, rho0 = 1.0, A = p.amplitude;
   const int dim = p.dim, nx = p.nx;
   Scene sc = unit_box_lattice(dim, nx, p.hdx);
