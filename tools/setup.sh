@@ -2,7 +2,7 @@
 # Installs the Debian packages impsph needs, if any are missing (run as root, or with sudo).
 set -euo pipefail
 packages=(g++ cmake make libxsimd-dev libeigen3-dev libcli11-dev libfmt-dev nlohmann-json3-dev
-          libgtest-dev libbenchmark-dev libbenchmark-tools python3-matplotlib python3-numpy valgrind
+          libgtest-dev libbenchmark-dev libbenchmark-tools python3-matplotlib python3-numpy python3-scipy valgrind
           libopenmpi-dev openmpi-bin)
 missing=()
 for p in "${packages[@]}"; do

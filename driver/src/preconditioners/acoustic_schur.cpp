@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <numeric>
 #include <stdexcept>
 #include <string>
@@ -91,7 +92,11 @@ Groups make_groups(std::size_t n, const std::vector<std::array<long long, Dim>>&
 
 template <class Real, int Dim>
 struct AcousticSchur<Real, Dim>::Impl {
-  static constexpr double damping = 0.5;  // of each line-Jacobi sweep (undamped, it can diverge)
+  // Of each line-Jacobi sweep: a line couples to the lines within two supports across it, about
+  // 8 in 2D and 50 in 3D, so the block Jacobi iteration needs more damping in 3D. Measured on the
+  // normal impact (Ma 0.01, positions held): 2D nx 100 CFL 50, 81 / 85 / 100 applications at
+  // 0.5 / 0.4 / 0.3; 3D nx 12 CFL 10, GMRES iterations 156 / 10 / 11 / 15 at 0.5 / 0.3 / 0.2 / 0.1.
+  static constexpr double damping = Dim == 2 ? 0.5 : 0.3;
   static constexpr int aggregate_spacings = 4;
 
   std::size_t n = 0;
@@ -109,31 +114,78 @@ struct AcousticSchur<Real, Dim>::Impl {
 
   std::vector<double> res, wv, rc, yc, b, y;
 
-  // G_la^k of row l against the members of `groups` group `target`: (rank in group, G_la).
-  void row_entries(std::size_t l, const Groups& groups, std::uint32_t target,
-                   std::vector<std::pair<std::uint32_t, std::array<double, Dim>>>& out) const {
-    out.clear();
-    if (groups.group_of[l] == target) out.push_back({groups.pos[l], gd[l]});
-    for (std::size_t p = start[l]; p < start[l + 1]; ++p)
-      if (groups.group_of[nbr[p]] == target) out.push_back({groups.pos[nbr[p]], g[p]});
-  }
+  // Row l of G (its diagonal and its pairs) with its columns' groups: entries sorted by (group,
+  // rank in group), so that each group's part of a row is one segment; and, per group, the
+  // segments that fall in it, in row order (the order every sum below runs in).
+  struct RowSegments {
+    std::vector<std::size_t> row_start;          // row l's entries: [row_start[l], row_start[l + 1])
+    std::vector<std::uint32_t> group, rank;      // of each entry's column
+    std::vector<std::array<double, Dim>> value;  // G_la of each entry
+    std::vector<std::size_t> seg_start;          // group g's segments: [seg_start[g], seg_start[g + 1])
+    std::vector<std::uint32_t> seg_row;
+    std::vector<std::size_t> seg_begin, seg_end;  // entries of the segment
+  };
 
-  // The rows l whose G_la is not zero for some member a of group `target` (the members and their
-  // neighbours), each once, in the order met; seen[l] == target marks the ones already taken.
-  void touching_rows(const Groups& groups, std::size_t target, std::vector<std::uint32_t>& rows,
-                     std::vector<std::uint32_t>& seen) const {
-    rows.clear();
-    const auto take = [&](std::uint32_t l) {
-      if (seen[l] != std::uint32_t(target)) {
-        seen[l] = std::uint32_t(target);
-        rows.push_back(l);
+  RowSegments segments(const Groups& groups) const {
+    RowSegments r;
+    r.row_start.resize(n + 1);
+    r.row_start[0] = 0;
+    for (std::size_t l = 0; l < n; ++l) r.row_start[l + 1] = r.row_start[l] + 1 + (start[l + 1] - start[l]);
+    const std::size_t ne = r.row_start[n];
+    r.group.resize(ne);
+    r.rank.resize(ne);
+    r.value.resize(ne);
+    const long long nn = (long long)n;
+#pragma omp parallel
+    {
+      std::vector<std::size_t> order;
+      std::vector<std::uint32_t> cols;
+      std::vector<std::array<double, Dim>> vals;
+#pragma omp for schedule(static)
+      for (long long l = 0; l < nn; ++l) {
+        const std::size_t ll = std::size_t(l);
+        cols.assign(1, std::uint32_t(l));
+        vals.assign(1, gd[ll]);
+        for (std::size_t p = start[ll]; p < start[ll + 1]; ++p) {
+          cols.push_back(nbr[p]);
+          vals.push_back(g[p]);
+        }
+        order.resize(cols.size());
+        std::iota(order.begin(), order.end(), std::size_t(0));
+        std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+          const std::uint32_t ga = groups.group_of[cols[a]], gb = groups.group_of[cols[b]];
+          return ga != gb ? ga < gb : groups.pos[cols[a]] < groups.pos[cols[b]];
+        });
+        std::size_t e = r.row_start[ll];
+        for (const std::size_t q : order) {
+          r.group[e] = groups.group_of[cols[q]];
+          r.rank[e] = groups.pos[cols[q]];
+          r.value[e++] = vals[q];
+        }
       }
-    };
-    for (std::size_t q = groups.start[target]; q < groups.start[target + 1]; ++q) {
-      const std::uint32_t a = groups.members[q];
-      take(a);
-      for (std::size_t p = start[a]; p < start[a + 1]; ++p) take(nbr[p]);
     }
+    // Segments: counted per group, then filled in row order (serial: a few per row).
+    r.seg_start.assign(groups.count() + 1, 0);
+    for (std::size_t l = 0; l < n; ++l)
+      for (std::size_t e = r.row_start[l]; e < r.row_start[l + 1]; ++e)
+        if (e == r.row_start[l] || r.group[e] != r.group[e - 1]) ++r.seg_start[r.group[e] + 1];
+    for (std::size_t q = 0; q < groups.count(); ++q) r.seg_start[q + 1] += r.seg_start[q];
+    const std::size_t ns = r.seg_start.back();
+    r.seg_row.resize(ns);
+    r.seg_begin.resize(ns);
+    r.seg_end.resize(ns);
+    std::vector<std::size_t> fill(r.seg_start.begin(), r.seg_start.end() - 1);
+    for (std::size_t l = 0; l < n; ++l)
+      for (std::size_t e = r.row_start[l]; e < r.row_start[l + 1];) {
+        std::size_t f = e;
+        while (f < r.row_start[l + 1] && r.group[f] == r.group[e]) ++f;
+        const std::size_t at = fill[r.group[e]]++;
+        r.seg_row[at] = std::uint32_t(l);
+        r.seg_begin[at] = e;
+        r.seg_end[at] = f;
+        e = f;
+      }
+    return r;
   }
 
   double dot(const std::array<double, Dim>& a, const std::array<double, Dim>& b) const {
@@ -142,99 +194,103 @@ struct AcousticSchur<Real, Dim>::Impl {
     return s;
   }
 
+  // Each line's block of K: diag(V / (rho c^2)) + theta^2 sum_l (V/rho)_l G_l.^T G_l. over the
+  // rows' segments in the line, factorised.
   void build_lines(int axis) {
-    Groups& L = lines[std::size_t(axis)];
+    const Groups& L = lines[std::size_t(axis)];
     std::vector<BandCholesky>& B = blocks[std::size_t(axis)];
     B.assign(L.count(), BandCholesky{});
+    const RowSegments r = segments(L);
     const long long count = (long long)L.count();
+    const double t2 = theta * theta;
     bool ok = true;
-#pragma omp parallel
-    {
-      std::vector<std::uint32_t> rows, seen(n, UINT32_MAX);
-      std::vector<std::pair<std::uint32_t, std::array<double, Dim>>> entries;
-#pragma omp for schedule(dynamic, 4) reduction(&& : ok)
-      for (long long line = 0; line < count; ++line) {
-        BandCholesky& b = B[std::size_t(line)];
-        b.n = L.start[std::size_t(line) + 1] - L.start[std::size_t(line)];
-        touching_rows(L, std::size_t(line), rows, seen);
-        // The band width first, then the sums in the order of the rows (fixed).
-        std::size_t bw = 0;
-        for (const std::uint32_t l : rows) {
-          row_entries(l, L, std::uint32_t(line), entries);
-          for (const auto& e1 : entries)
-            for (const auto& e2 : entries)
-              if (e1.first > e2.first) bw = std::max(bw, std::size_t(e1.first - e2.first));
-        }
-        b.bw = bw;
-        b.a.assign(b.n * (bw + 1), 0.0);
-        const double t2 = theta * theta;
-        for (const std::uint32_t l : rows) {
-          row_entries(l, L, std::uint32_t(line), entries);
-          const double w = t2 * vol[l] * inv_rho[l];
-          for (const auto& e1 : entries)
-            for (const auto& e2 : entries)
-              if (e1.first >= e2.first) b.at(e1.first, e1.first - e2.first) += w * dot(e1.second, e2.second);
-        }
-        for (std::size_t q = 0; q < b.n; ++q) b.at(q, 0) += mass_diag[L.members[L.start[std::size_t(line)] + q]];
-        ok = ok && b.factorise();
+#pragma omp parallel for schedule(dynamic, 4) reduction(&& : ok)
+    for (long long line = 0; line < count; ++line) {
+      const std::size_t ln = std::size_t(line);
+      BandCholesky& b = B[ln];
+      b.n = L.start[ln + 1] - L.start[ln];
+      std::size_t bw = 0;
+      for (std::size_t q = r.seg_start[ln]; q < r.seg_start[ln + 1]; ++q)
+        bw = std::max(bw, std::size_t(r.rank[r.seg_end[q] - 1] - r.rank[r.seg_begin[q]]));
+      b.bw = bw;
+      b.a.assign(b.n * (bw + 1), 0.0);
+      for (std::size_t q = r.seg_start[ln]; q < r.seg_start[ln + 1]; ++q) {
+        const std::uint32_t l = r.seg_row[q];
+        const double w = t2 * vol[l] * inv_rho[l];
+        for (std::size_t e1 = r.seg_begin[q]; e1 < r.seg_end[q]; ++e1)
+          for (std::size_t e2 = r.seg_begin[q]; e2 <= e1; ++e2)
+            b.at(r.rank[e1], r.rank[e1] - r.rank[e2]) += w * dot(r.value[e1], r.value[e2]);
       }
+      for (std::size_t q = 0; q < b.n; ++q) b.at(q, 0) += mass_diag[L.members[L.start[ln] + q]];
+      ok = ok && b.factorise();
     }
     if (!ok) throw std::domain_error("acoustic preconditioner: a line block of the Schur complement is not positive definite");
   }
 
+  // K_c = P^T K P: with (G P)_la = sum over row l's segment in aggregate a,
+  // K_c(a, b) = mass(a) delta_ab + theta^2 sum_l (V/rho)_l (G P)_la . (G P)_lb.
   void build_coarse() {
     const Groups& A = aggregates;
-    const long long count = (long long)A.count();
-    std::vector<std::vector<std::pair<std::uint32_t, double>>> row_of(A.count());
+    const RowSegments r = segments(A);
+    const std::size_t na = A.count();
+    // (G P)_la of every segment.
+    std::vector<std::array<double, Dim>> seg_sum(r.seg_row.size());
+    const long long ns = (long long)r.seg_row.size();
+#pragma omp parallel for schedule(static)
+    for (long long q = 0; q < ns; ++q) {
+      std::array<double, Dim> s{};
+      for (std::size_t e = r.seg_begin[std::size_t(q)]; e < r.seg_end[std::size_t(q)]; ++e)
+        for (int k = 0; k < Dim; ++k) s[std::size_t(k)] += r.value[e][std::size_t(k)];
+      seg_sum[std::size_t(q)] = s;
+    }
+    // Row l's segments, in entry order: the segment index of each (for the sum over b).
+    std::vector<std::size_t> row_seg_start(n + 1, 0), row_seg(r.seg_row.size());
+    for (std::size_t q = 0; q < r.seg_row.size(); ++q) ++row_seg_start[r.seg_row[q] + 1];
+    for (std::size_t l = 0; l < n; ++l) row_seg_start[l + 1] += row_seg_start[l];
+    {
+      std::vector<std::size_t> fill(row_seg_start.begin(), row_seg_start.end() - 1);
+      for (std::size_t a = 0; a < na; ++a)
+        for (std::size_t q = r.seg_start[a]; q < r.seg_start[a + 1]; ++q) row_seg[fill[r.seg_row[q]]++] = q;
+    }
+    std::vector<std::vector<std::pair<std::uint32_t, double>>> row_of(na);
     const double t2 = theta * theta;
+    const long long count = (long long)na;
 #pragma omp parallel
     {
-      std::vector<std::uint32_t> rows, seen(n, UINT32_MAX);
-      std::vector<std::pair<std::uint32_t, std::array<double, Dim>>> gp;  // row l of G P: (aggregate, sum)
-#pragma omp for schedule(dynamic, 4)
+      std::vector<double> acc(na, 0.0);
+      std::vector<std::uint32_t> touched;
+#pragma omp for schedule(dynamic, 8)
       for (long long a = 0; a < count; ++a) {
-        auto& out = row_of[std::size_t(a)];
-        touching_rows(A, std::size_t(a), rows, seen);
-        for (const std::uint32_t l : rows) {
-          gp.clear();
-          auto add = [&](std::uint32_t i, const std::array<double, Dim>& v) {
-            const std::uint32_t b = A.group_of[i];
-            auto it = std::find_if(gp.begin(), gp.end(), [&](const auto& e) { return e.first == b; });
-            if (it == gp.end()) {
-              gp.push_back({b, v});
-            } else {
-              for (int k = 0; k < Dim; ++k) it->second[std::size_t(k)] += v[std::size_t(k)];
-            }
-          };
-          add(std::uint32_t(l), gd[l]);
-          for (std::size_t p = start[l]; p < start[l + 1]; ++p) add(nbr[p], g[p]);
-          const auto self = std::find_if(gp.begin(), gp.end(), [&](const auto& e) { return e.first == std::uint32_t(a); });
-          if (self == gp.end()) continue;
-          const double w = t2 * vol[l] * inv_rho[l];
-          for (const auto& e : gp) {
-            const double v = w * dot(self->second, e.second);
-            auto it = std::find_if(out.begin(), out.end(), [&](const auto& o) { return o.first == e.first; });
-            if (it == out.end()) {
-              out.push_back({e.first, v});
-            } else {
-              it->second += v;
-            }
-          }
-        }
+        touched.clear();
+        const auto add = [&](std::uint32_t b, double v) {
+          if (acc[b] == 0.0) touched.push_back(b);
+          acc[b] += v;
+          if (acc[b] == 0.0) acc[b] = std::numeric_limits<double>::min();  // keeps it marked
+        };
         double mass = 0;
         for (std::size_t q = A.start[std::size_t(a)]; q < A.start[std::size_t(a) + 1]; ++q) mass += mass_diag[A.members[q]];
-        auto it = std::find_if(out.begin(), out.end(), [&](const auto& o) { return o.first == std::uint32_t(a); });
-        if (it == out.end()) {
-          out.push_back({std::uint32_t(a), mass});
-        } else {
-          it->second += mass;
+        add(std::uint32_t(a), mass);
+        for (std::size_t q = r.seg_start[std::size_t(a)]; q < r.seg_start[std::size_t(a) + 1]; ++q) {
+          const std::uint32_t l = r.seg_row[q];
+          const double w = t2 * vol[l] * inv_rho[l];
+          for (std::size_t t = row_seg_start[l]; t < row_seg_start[l + 1]; ++t) {
+            const std::size_t qb = row_seg[t];
+            add(r.group[r.seg_begin[qb]], w * dot(seg_sum[q], seg_sum[qb]));
+          }
+        }
+        auto& out = row_of[std::size_t(a)];
+        std::sort(touched.begin(), touched.end());
+        for (const std::uint32_t b : touched) {
+          out.push_back({b, acc[b]});
+          acc[b] = 0.0;
         }
       }
     }
     std::vector<Eigen::Triplet<double>> t;
-    for (std::size_t a = 0; a < A.count(); ++a)
+    for (std::size_t a = 0; a < na; ++a)
       for (const auto& [b, v] : row_of[a]) t.emplace_back(int(a), int(b), v);
-    Eigen::SparseMatrix<double> Kc(int(A.count()), int(A.count()));
+    const Eigen::Index size = Eigen::Index(na);
+    Eigen::SparseMatrix<double> Kc(size, size);
     Kc.setFromTriplets(t.begin(), t.end());
     coarse.compute(Kc);
     if (coarse.info() != Eigen::Success)
