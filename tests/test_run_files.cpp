@@ -75,6 +75,8 @@ void interrupt_with(int sig, const char* name) {
   EXPECT_EQ(j["exit_code"], 130);
   EXPECT_EQ(j["steps"], 0);  // step 1 was rolled back
   EXPECT_NE(j["message"].get<std::string>().find("rolled back to step 0"), std::string::npos) << j["message"];
+  EXPECT_NE(j["message"].get<std::string>().find(std::string("interrupted by ") + name), std::string::npos)
+      << j["message"];
   EXPECT_EQ(lines(out / "energy.csv"), 2u);  // header and step 0: nothing of the rolled-back step
   EXPECT_EQ(lines(out / "solver.csv"), 1u);
   fs::remove_all(out);
@@ -86,6 +88,44 @@ TEST(Signals, InterruptActsWithinTheFixedPointLoop) {
   interrupt_with(SIGTERM, "SIGTERM");
   interrupt_with(SIGHUP, "SIGHUP");
   interrupt_with(SIGPIPE, "SIGPIPE");
+}
+
+// SIGQUIT (Ctrl-\) and a batch system's SIGXCPU and SIGXFSZ are handled like SIGTERM: by default
+// they kill the run and leave its status "running".
+TEST(Signals, QuitAndLimitSignalsInterruptLikeSigterm) {
+  interrupt_with(SIGQUIT, "SIGQUIT");
+  interrupt_with(SIGXCPU, "SIGXCPU");
+  interrupt_with(SIGXFSZ, "SIGXFSZ");
+}
+
+// The limits themselves. Past the soft CPU time limit (ulimit -S -t) the run is interrupted;
+// past the file size limit (ulimit -f) the write fails and the run ends failed, its tables on a
+// whole row. Neither leaves "running" behind.
+TEST(Signals, ResourceLimitsEndTheRunWithItsStatus) {
+  const fs::path cpu = scratch("xcpu");
+  std::string args;
+  for (const auto& a : endless(cpu)) args += " " + a;
+  Result r = impsph::test::run_impsph(args, "ulimit -S -t 1; ");
+  EXPECT_EQ(r.code, 130) << r.output;
+  auto j = summary(cpu);
+  EXPECT_EQ(j["status"], "interrupted");
+  EXPECT_EQ(j["exit_code"], 130);
+  EXPECT_NE(j["message"].get<std::string>().find("SIGXCPU"), std::string::npos) << j["message"];
+  fs::remove_all(cpu);
+  const fs::path size = scratch("xfsz");
+  fs::create_directories(size);
+  r = impsph::test::run_impsph(
+      "run normal-impact --nx 8 --cfl 0.5 --t-end 1000 --steps 2000 --progress-interval 0 --quiet --out " + size.string(),
+      "ulimit -f 64; ");
+  EXPECT_EQ(r.code, 1) << r.output;
+  EXPECT_NE(r.output.find("File too large"), std::string::npos) << r.output;
+  j = summary(size);
+  EXPECT_EQ(j["status"], "failed");
+  EXPECT_EQ(j["exit_code"], 1);
+  const std::string e = slurp(size / "energy.csv");
+  ASSERT_FALSE(e.empty());
+  EXPECT_EQ(e.back(), '\n');
+  fs::remove_all(size);
 }
 
 // An interrupted run with checkpoints saves its last completed step, and continuing from it

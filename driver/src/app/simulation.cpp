@@ -25,16 +25,39 @@ namespace impsph {
 
 namespace {
 
-// SIGINT, SIGTERM, SIGHUP and SIGPIPE ask the run to stop: the fixed-point loop checks at every
-// iteration, the run loop after every step.
+// SIGINT, SIGTERM, SIGHUP, SIGPIPE, SIGQUIT (Ctrl-\) and a batch system's limits, SIGXCPU (CPU
+// time) and SIGXFSZ (file size), ask the run to stop: the fixed-point loop checks at every
+// iteration, the run loop after every step, and the run ends "interrupted" with its files
+// complete, where the default action would kill it with its status still "running". With
+// SIGXFSZ handled, the write past the limit fails (EFBIG) instead: the run ends "failed".
 std::atomic<bool> stop_requested{false};
-extern "C" void on_signal(int) { stop_requested = true; }
-constexpr int stop_signals[] = {SIGINT, SIGTERM, SIGHUP, SIGPIPE};
+std::atomic<int> stop_signal{0};  // the last one received, for the message
+extern "C" void on_signal(int s) {
+  stop_signal = s;
+  stop_requested = true;
+}
+constexpr int stop_signals[] = {SIGINT, SIGTERM, SIGHUP, SIGPIPE, SIGQUIT, SIGXCPU, SIGXFSZ};
+
+// " by SIGXCPU (the CPU time limit)", or "" when no signal reached this process (distributed:
+// another rank's).
+std::string stopped_by() {
+  switch (stop_signal.load()) {
+    case SIGINT: return " by SIGINT";
+    case SIGTERM: return " by SIGTERM";
+    case SIGHUP: return " by SIGHUP";
+    case SIGPIPE: return " by SIGPIPE";
+    case SIGQUIT: return " by SIGQUIT";
+    case SIGXCPU: return " by SIGXCPU (the CPU time limit)";
+    case SIGXFSZ: return " by SIGXFSZ (the file size limit)";
+    default: return "";
+  }
+}
 
 class SignalHandlers {
  public:
   SignalHandlers() {
     stop_requested = false;
+    stop_signal = 0;
     struct sigaction sa {};
     sa.sa_handler = on_signal;
     sigemptyset(&sa.sa_mask);
@@ -126,7 +149,7 @@ class Simulation final : public RunObserver<Real, Dim>, public Persistent {
   // After every fixed-point iteration: a stop request ends the step here (it is rolled back).
   void on_iteration(long step, int iteration, double) override {
     if (stop_agreed())
-      throw Interrupted(fmt::format("interrupted in iteration {} of step {}", iteration, step));
+      throw Interrupted(fmt::format("interrupted{} in iteration {} of step {}", stopped_by(), iteration, step));
   }
 
   // After every step (the tables and VTK have seen it): checkpoints and progress.
@@ -318,7 +341,7 @@ class Simulation final : public RunObserver<Real, Dim>, public Persistent {
       if (stop_agreed()) {
         status_ = "interrupted";
         code_ = exit_code::interrupted;
-        message_ = fmt::format("interrupted after step {}", loop.clock.step);
+        message_ = fmt::format("interrupted{} after step {}", stopped_by(), loop.clock.step);
         return;
       }
     }
