@@ -13,3 +13,6 @@ set_tests_properties(Tools.BenchTool PROPERTIES TIMEOUT 60)
 # The Schur-complement study's quick set (scipy; its PETSc rows are skipped without petsc4py).
 add_test(NAME Tools.SchurStudy COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_schur_study.py)
 set_tests_properties(Tools.SchurStudy PROPERTIES TIMEOUT 120)
+
+# The README's and docs/solver.md's preconditioner numbers against docs/precond.csv.
+add_test(NAME Tools.PrecondNumbers COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_precond_numbers.py)
