@@ -7,7 +7,7 @@ target_link_libraries(impsph_bench PRIVATE impsph::kernels benchmark::benchmark)
 
 # The IMP and whole-step benchmarks need the driver's integrators.
 if(TARGET impsph_driver)
-  target_sources(impsph_bench PRIVATE bench_imp.cpp)
+  target_sources(impsph_bench PRIVATE bench_imp.cpp bench_precond.cpp)
   target_link_libraries(impsph_bench PRIVATE impsph_driver)
   target_compile_definitions(impsph_bench PRIVATE IMPSPH_BENCH_DRIVER=1)
 endif()

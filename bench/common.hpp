@@ -94,5 +94,6 @@ void register_cell_benchmarks();
 void register_sweep_benchmarks();
 void register_peak_benchmarks();
 void register_imp_benchmarks();
+void register_precond_benchmarks();
 
 }  // namespace impsph::bench

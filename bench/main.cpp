@@ -64,6 +64,7 @@ int main(int argc, char** argv) {
   impsph::bench::register_peak_benchmarks();
 #if IMPSPH_BENCH_DRIVER
   impsph::bench::register_imp_benchmarks();
+  impsph::bench::register_precond_benchmarks();
 #endif
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();

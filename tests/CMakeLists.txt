@@ -36,6 +36,7 @@ add_subdirectory(tools)
 if(IMPSPH_MPI AND TARGET impsph)
   foreach(case relaxation_cfl1_double anderson_cfl2_double float_3d periodic_taylor_green explicit_rk4
                newton_adaptive rebalance_every_step restart_on_other_rank_counts bad_input_one_message_exit_2
+               preconditioner_refused_distributed
                error_of_one_rank_ends_all divergence_exit_3_everywhere parallel_vtk info_reports_mpi)
     add_test(NAME Mpi.${case} COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_ranks.py Ranks.test_${case})
     set_tests_properties(Mpi.${case} PROPERTIES TIMEOUT 300

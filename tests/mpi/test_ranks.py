@@ -146,6 +146,14 @@ class Ranks(unittest.TestCase):
             self.assertEqual(res.stderr.count("impsph:"), 1, res.stderr)
             self.assertIn("no neighbour", res.stderr)
 
+    def test_preconditioner_refused_distributed(self):
+        # The Schur preconditioner's operators are assembled on one process only: refused, once.
+        res = mpirun(2, ["run", "normal-impact", "--nx", "10", "--steps", "1", "--solver", "newton",
+                         "--preconditioner", "schur", "--quiet", "--out", str(self.root / "pc_np2")])
+        self.assertEqual(res.returncode, 2, res.stderr)
+        self.assertEqual(res.stderr.count("impsph:"), 1, res.stderr)
+        self.assertIn("--preconditioner schur is not available in distributed runs", res.stderr)
+
     def test_error_of_one_rank_ends_all(self):
         # Only rank 0 touches the output directory: its failure there must end every rank with
         # the status one process has, and one message.

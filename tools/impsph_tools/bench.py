@@ -591,6 +591,17 @@ def targets(doc, base_doc=None):
                 k = float(next(parse_name(n)[1].get("k", 1) for n, x in rows.items() if x is a))
                 check_at_most(f"Anderson overhead per iteration / sweep, 2D N=1e5 {real} {omp} thr",
                               (ta - tr) / k / ts, 0.25)
+    # The Schur preconditioner's pieces (bench_precond.cpp) in sweeps of the same particles.
+    for n in (10000, 100000):
+        for omp in (1, 2):
+            s = _lookup(rows, "GradDiv", path="simd", real="double", dim=2, hdx=2, n=n, omp=omp)
+            ts = metric_value(s, "real_time") if s else None
+            for family, what in (("SchurPairs", "neighbour pairs"), ("SchurSetup", "set-up (G, lines, coarse grid)"),
+                                 ("SchurProduct", "product with K"), ("SchurApply", "application")):
+                r = _lookup(rows, family, real="double", dim=2, hdx=2, n=n, omp=omp)
+                t = metric_value(r, "real_time") if r else None
+                if t and ts:
+                    info(f"Schur preconditioner {what} / sweep, 2D N={n} double {omp} thr", t / ts)
     return out
 
 

@@ -53,6 +53,60 @@ struct NeighbourPairs {
   std::vector<std::array<double, Dim>> r;
 };
 
+// Every pair of the n owned particles closer than radius at positions x, from the candidates of
+// a cell list that has sorted them (each within skin/2 of where it was sorted): for operators
+// that are assembled rather than swept (the implicit step's preconditioner). Each particle's list
+// is in candidate order, whatever the thread count.
+template <class Real, int Dim>
+NeighbourPairs<Dim> neighbour_pairs(const CellList<Real, Dim>& cells, const std::array<const Real*, Dim>& x,
+                                    std::size_t n, double radius) {
+  if (n >= std::size_t(UINT32_MAX)) throw std::length_error("too many particles for a pair list");
+  NeighbourPairs<Dim> out;
+  out.start.assign(n + 1, 0);
+  const double r2max = radius * radius;
+  const long long ncells = (long long)cells.num_cells();
+  // Twice over the same candidates: count, then fill at the counted offsets.
+  for (int pass = 0; pass < 2; ++pass) {
+    if (pass == 1) {
+      for (std::size_t i = 0; i < n; ++i) out.start[i + 1] += out.start[i];
+      out.j.resize(out.start[n]);
+      out.r.resize(out.start[n]);
+    }
+#pragma omp parallel
+    {
+      std::vector<CellRange<Real, Dim>> ranges;
+#pragma omp for schedule(dynamic, 16)
+      for (long long c = 0; c < ncells; ++c) {
+        const auto [b, e] = cells.owned_particles(std::size_t(c));
+        if (b == e) continue;
+        cells.candidate_ranges(std::size_t(c), ranges);
+        for (std::size_t i = b; i < e; ++i) {
+          std::size_t at = pass == 1 ? out.start[i] : 0, count = 0;
+          for (const auto& rg : ranges)
+            for (std::size_t j = rg.begin; j < rg.end && j < n; ++j) {
+              if (j == i) continue;
+              std::array<double, Dim> d;
+              double r2 = 0;
+              for (int k = 0; k < Dim; ++k) {
+                d[k] = double(x[k][i]) - double(rg.shift[k]) - double(x[k][j]);
+                r2 += d[k] * d[k];
+              }
+              if (!(r2 < r2max)) continue;
+              if (pass == 1) {
+                out.j[at] = std::uint32_t(j);
+                out.r[at++] = d;
+              } else {
+                ++count;
+              }
+            }
+          if (pass == 0) out.start[i + 1] = count;
+        }
+      }
+    }
+  }
+  return out;
+}
+
 template <class Real, int Dim>
 class Neighbourhood {
  public:
@@ -154,55 +208,9 @@ class Neighbourhood {
   long sorts() const { return sorts_; }
 
   // Every pair of owned particles within the kernel's support at positions x, which the last
-  // sort must have seen (each particle within skin/2 of where it was sorted). For the operators
-  // that are assembled rather than swept (the implicit step's preconditioner).
+  // sort must have seen (neighbour_pairs above).
   NeighbourPairs<Dim> pairs(const std::array<const Real*, Dim>& x, std::size_t n) const {
-    if (n >= std::size_t(UINT32_MAX)) throw std::length_error("too many particles for a pair list");
-    NeighbourPairs<Dim> out;
-    out.start.assign(n + 1, 0);
-    const double r2max = double(options_.radius) * double(options_.radius);
-    const long long ncells = (long long)cells_->num_cells();
-    // Twice over the same candidates: count, then fill at the counted offsets (each particle's
-    // list in candidate order, whatever the thread count).
-    for (int pass = 0; pass < 2; ++pass) {
-      if (pass == 1) {
-        for (std::size_t i = 0; i < n; ++i) out.start[i + 1] += out.start[i];
-        out.j.resize(out.start[n]);
-        out.r.resize(out.start[n]);
-      }
-#pragma omp parallel
-      {
-        std::vector<CellRange<Real, Dim>> ranges;
-#pragma omp for schedule(dynamic, 16)
-        for (long long c = 0; c < ncells; ++c) {
-          const auto [b, e] = cells_->owned_particles(std::size_t(c));
-          if (b == e) continue;
-          cells_->candidate_ranges(std::size_t(c), ranges);
-          for (std::size_t i = b; i < e; ++i) {
-            std::size_t at = pass == 1 ? out.start[i] : 0, count = 0;
-            for (const auto& rg : ranges)
-              for (std::size_t j = rg.begin; j < rg.end && j < n; ++j) {
-                if (j == i) continue;
-                std::array<double, Dim> d;
-                double r2 = 0;
-                for (int k = 0; k < Dim; ++k) {
-                  d[k] = double(x[k][i]) - double(rg.shift[k]) - double(x[k][j]);
-                  r2 += d[k] * d[k];
-                }
-                if (!(r2 < r2max)) continue;
-                if (pass == 1) {
-                  out.j[at] = std::uint32_t(j);
-                  out.r[at++] = d;
-                } else {
-                  ++count;
-                }
-              }
-            if (pass == 0) out.start[i + 1] = count;
-          }
-        }
-      }
-    }
-    return out;
+    return neighbour_pairs<Real, Dim>(*cells_, x, n, double(options_.radius));
   }
 
  private:
