@@ -43,11 +43,13 @@ class Anderson final : public FixedPointSolver<Real> {
  public:
   Anderson(FieldStore<Real>& store, int components, int depth, double damping, bool preconditioned)
       : store_(store), k_(components), m_(depth), beta_(damping), gram_(depth, depth) {
-    auto alloc = [&](const std::string& name) {
+    const auto fields = [&](const std::string& name, Keep keep) {
       std::vector<FieldId> b;
-      for (int c = 0; c < k_; ++c) b.push_back(store.add("anderson." + name + "." + std::to_string(c), Keep::step_history));
+      for (int c = 0; c < k_; ++c) b.push_back(store.add("anderson." + name + "." + std::to_string(c), keep));
       return b;
     };
+    const auto alloc = [&](const std::string& name) { return fields(name, Keep::step_history); };
+    const auto scratch = [&](const std::string& name) { return fields(name, Keep::scratch); };
     for (int j = 0; j < m_; ++j) dF_.push_back(alloc("dF" + std::to_string(j)));
     for (int j = 0; j < m_; ++j) dE_.push_back(alloc("dE" + std::to_string(j)));
     for (int b = 0; b < 2; ++b) {
@@ -56,11 +58,8 @@ class Anderson final : public FixedPointSolver<Real> {
     }
     g_prev_ = alloc("g_prev");
     if (preconditioned) {
-      for (const char* name : {"pre_r", "pre_out"}) {
-        Fields f;
-        for (int c = 0; c < k_; ++c) f.push_back(store.add(std::string("anderson.") + name + "." + std::to_string(c), Keep::scratch));
-        (name[4] == 'r' ? pre_r_ : pre_out_) = f;
-      }
+      pre_r_ = scratch("pre_r");
+      pre_out_ = scratch("pre_out");
     }
   }
 
