@@ -11,6 +11,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "app/run_config.hpp"
 #include "impsph/wendland.hpp"
 #include "preconditioners/acoustic_schur.hpp"
 #include "run_impsph.hpp"
@@ -260,6 +261,21 @@ TEST(Preconditioner, RefusedWhereItDoesNotApply) {
     EXPECT_EQ(r.code, 2) << args << ": " << r.output;
     EXPECT_NE(r.output.find("preconditioner"), std::string::npos) << r.output;
   }
+}
+
+// A checkpoint written before --preconditioner existed has no value for it: the restart takes the
+// default (what that version did), while an option that was always there stays required.
+TEST(Preconditioner, OlderCheckpointsRestartWithoutTheOption) {
+  RunConfig c;
+  c.solver.solver = "newton";
+  auto j = nlohmann::json::parse(config_to_json(c));
+  ASSERT_TRUE(j.contains("preconditioner"));
+  j.erase("preconditioner");
+  const RunConfig back = config_from_json(j.dump());
+  EXPECT_EQ(back.solver.preconditioner, "none");
+  EXPECT_EQ(back.solver.solver, "newton");
+  j.erase("solver");
+  EXPECT_THROW(config_from_json(j.dump()), std::invalid_argument);
 }
 
 }  // namespace

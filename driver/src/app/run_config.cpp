@@ -121,7 +121,10 @@ RunConfig config_from_json(const std::string& text) {
   if (!j.is_object()) throw std::invalid_argument("run configuration: not a JSON object");
   for (const auto& r : all_options()) {
     const auto it = j.find(r.key());
-    if (it == j.end()) throw std::invalid_argument("run configuration: '" + r.key() + "' is missing");
+    if (it == j.end()) {
+      if (r.added_later) continue;  // an older checkpoint: the option's default
+      throw std::invalid_argument("run configuration: '" + r.key() + "' is missing");
+    }
     const options::Value v = options::from_json(r.key(), r.kind, *it);
     if (r.kind == options::Kind::choice) {
       const auto& s = std::get<std::string>(v);

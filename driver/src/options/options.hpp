@@ -48,6 +48,9 @@ struct Row {
   long long min_integer = LLONG_MIN, max_integer = LLONG_MAX;  // the member type's range
   bool positional = false;
   bool restart_may_change = false;
+  // Added after checkpoints were first written: an older checkpoint has no value for it, and its
+  // restart takes the default (which must be what that version did).
+  bool added_later = false;
   std::function<Value(const S&)> get;
   std::function<void(S&, const Value&)> set;
   std::vector<std::function<std::string(const S&)>> checks;  // each: "" or what is wrong
@@ -83,6 +86,10 @@ struct Row {
   }
   Row& restartable() {
     restart_may_change = true;
+    return *this;
+  }
+  Row& later_addition() {
+    added_later = true;
     return *this;
   }
 };
@@ -174,6 +181,7 @@ Table<Root> bind(const Table<S>& rows, S Root::*sub) {
     b.max_integer = r.max_integer;
     b.positional = r.positional;
     b.restart_may_change = r.restart_may_change;
+    b.added_later = r.added_later;
     b.get = [g = r.get, sub](const Root& root) { return g(root.*sub); };
     b.set = [s = r.set, sub](Root& root, const Value& v) { s(root.*sub, v); };
     for (const auto& c : r.checks) b.checks.push_back([c, sub](const Root& root) { return c(root.*sub); });

@@ -70,7 +70,8 @@ inline const options::Table<SolverSettings>& solver_options() {
     const auto krylov = [](const S& s) { return s.solver == "anderson" || s.solver == "newton"; };
     t.push_back(options::choice("preconditioner", &S::preconditioner, options::same_names(preconditioner_names()),
                                 "IMP: preconditioner of the fixed-point equations (docs/solver.md)")
-                    .when_given(only_with("preconditioner", krylov, "--solver anderson or newton")));
+                    .when_given(only_with("preconditioner", krylov, "--solver anderson or newton"))
+                    .later_addition());
     return t;
   }();
   return rows;
