@@ -5,6 +5,7 @@
 // same particles.
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "impsph/cell_list.hpp"
@@ -74,7 +75,12 @@ void schur_setup(benchmark::State& state, int nx, int threads) {
   set_threads(threads);
   SchurCase& c = schur_case(nx);
   InstructionRegion region;
-  for (auto _ : state) c.pc.setup(c.state, c.pairs, c.kernel);
+  for (auto _ : state) {
+    state.PauseTiming();  // the driver hands its fresh pair list over; here it is copied
+    NeighbourPairs<2> pairs = c.pairs;
+    state.ResumeTiming();
+    c.pc.setup(c.state, std::move(pairs), c.kernel);
+  }
   state.counters["particles"] = double(c.P.n_owned());
   state.counters["coarse_size"] = double(c.pc.coarse_size());
 }

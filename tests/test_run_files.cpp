@@ -83,6 +83,24 @@ void interrupt_with(int sig, const char* name) {
   fs::remove(p.log);
 }
 
+// A run past a file size limit (env: the shell's ulimit, and whether SIGXFSZ is ignored): exit 1,
+// `message` in its output, status failed, and energy.csv ending on a whole row.
+void expect_failed_past_size_limit(const fs::path& out, const std::string& env, const std::string& message) {
+  fs::create_directories(out);
+  const Result r = impsph::test::run_impsph(
+      "run normal-impact --nx 8 --cfl 0.5 --t-end 1000 --steps 2000 --progress-interval 0 --quiet --out " + out.string(),
+      env);
+  EXPECT_EQ(r.code, 1) << r.output;
+  EXPECT_NE(r.output.find(message), std::string::npos) << r.output;
+  const auto j = summary(out);
+  EXPECT_EQ(j["status"], "failed");
+  EXPECT_EQ(j["exit_code"], 1);
+  const std::string e = slurp(out / "energy.csv");
+  ASSERT_FALSE(e.empty());
+  EXPECT_EQ(e.back(), '\n');
+  fs::remove_all(out);
+}
+
 TEST(Signals, InterruptActsWithinTheFixedPointLoop) {
   interrupt_with(SIGINT, "SIGINT");
   interrupt_with(SIGTERM, "SIGTERM");
@@ -112,20 +130,7 @@ TEST(Signals, ResourceLimitsEndTheRunWithItsStatus) {
   EXPECT_EQ(j["exit_code"], 130);
   EXPECT_NE(j["message"].get<std::string>().find("SIGXCPU"), std::string::npos) << j["message"];
   fs::remove_all(cpu);
-  const fs::path size = scratch("xfsz");
-  fs::create_directories(size);
-  r = impsph::test::run_impsph(
-      "run normal-impact --nx 8 --cfl 0.5 --t-end 1000 --steps 2000 --progress-interval 0 --quiet --out " + size.string(),
-      "ulimit -f 64; ");
-  EXPECT_EQ(r.code, 1) << r.output;
-  EXPECT_NE(r.output.find("File too large"), std::string::npos) << r.output;
-  j = summary(size);
-  EXPECT_EQ(j["status"], "failed");
-  EXPECT_EQ(j["exit_code"], 1);
-  const std::string e = slurp(size / "energy.csv");
-  ASSERT_FALSE(e.empty());
-  EXPECT_EQ(e.back(), '\n');
-  fs::remove_all(size);
+  expect_failed_past_size_limit(scratch("xfsz"), "ulimit -f 64; ", "File too large");
 }
 
 // An interrupted run with checkpoints saves its last completed step, and continuing from it
@@ -444,20 +449,7 @@ TEST(OutputDirectory, StaleTemporariesAreRemoved) {
 // A write that fails in mid-run (here: a file size limit, as a full disk would) ends the run
 // with exit 1 and status failed, not ok; the tables hold whole rows only.
 TEST(OutputDirectory, FailedWriteIsReportedFailed) {
-  const fs::path out = scratch("full");
-  fs::create_directories(out);
-  const Result r = impsph::test::run_impsph(
-      "run normal-impact --nx 8 --cfl 0.5 --t-end 1000 --steps 2000 --progress-interval 0 --quiet --out " + out.string(),
-      "ulimit -f 64; trap '' XFSZ; ");
-  EXPECT_EQ(r.code, 1) << r.output;
-  EXPECT_NE(r.output.find("cannot write"), std::string::npos) << r.output;
-  const auto j = summary(out);
-  EXPECT_EQ(j["status"], "failed");
-  EXPECT_EQ(j["exit_code"], 1);
-  const std::string e = slurp(out / "energy.csv");
-  ASSERT_FALSE(e.empty());
-  EXPECT_EQ(e.back(), '\n');
-  fs::remove_all(out);
+  expect_failed_past_size_limit(scratch("full"), "ulimit -f 64; trap '' XFSZ; ", "cannot write");
 }
 
 // The per-step output does not grow with the run: a checkpoint does not embed the tables (the

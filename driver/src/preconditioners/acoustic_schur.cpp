@@ -297,28 +297,40 @@ struct AcousticSchur<Real, Dim>::Impl {
       throw std::domain_error("acoustic preconditioner: the coarse Schur complement could not be factorised");
   }
 
+  // (G x)_i = G_ii x_i + sum_j G_ij x_j, per component.
+  std::array<double, Dim> gradient_row(std::size_t i, const double* x) const {
+    std::array<double, Dim> s{};
+    for (int k = 0; k < Dim; ++k) s[std::size_t(k)] = gd[i][std::size_t(k)] * x[i];
+    for (std::size_t p = start[i]; p < start[i + 1]; ++p)
+      for (int k = 0; k < Dim; ++k) s[std::size_t(k)] += g[p][std::size_t(k)] * x[nbr[p]];
+    return s;
+  }
+
+  // (G^T (V u))_j / V_j = sum_k G_jj u_k(j) - sum_i G_ji u_k(i): G_ij = -(V_j / V_i) G_ji, so the
+  // transpose is read from row j itself. u(k, i) is component k of u at particle i.
+  template <class U>
+  double transpose_row(std::size_t j, const U& u) const {
+    double self = 0, others = 0;
+    for (int k = 0; k < Dim; ++k) self += gd[j][std::size_t(k)] * u(k, j);
+    for (std::size_t p = start[j]; p < start[j + 1]; ++p)
+      for (int k = 0; k < Dim; ++k) others += g[p][std::size_t(k)] * u(k, std::size_t(nbr[p]));
+    return self - others;
+  }
+
   // wv = rho^-1 G x (per component, Dim arrays of n), then y = mass_diag x + theta^2 G^T (V wv).
   void apply_schur(const double* x, double* y) {
     double* w = wv.data();
     const long long nn = (long long)n;
 #pragma omp parallel for schedule(static)
     for (long long i = 0; i < nn; ++i) {
-      std::array<double, Dim> s{};
-      for (int k = 0; k < Dim; ++k) s[std::size_t(k)] = gd[std::size_t(i)][std::size_t(k)] * x[i];
-      for (std::size_t p = start[std::size_t(i)]; p < start[std::size_t(i) + 1]; ++p)
-        for (int k = 0; k < Dim; ++k) s[std::size_t(k)] += g[p][std::size_t(k)] * x[nbr[p]];
+      const std::array<double, Dim> s = gradient_row(std::size_t(i), x);
       for (int k = 0; k < Dim; ++k) w[std::size_t(k) * n + std::size_t(i)] = inv_rho[std::size_t(i)] * s[std::size_t(k)];
     }
     const double t2 = theta * theta;
+    const auto wk = [&](int k, std::size_t i) { return w[std::size_t(k) * n + i]; };
 #pragma omp parallel for schedule(static)
-    for (long long j = 0; j < nn; ++j) {
-      const std::size_t jj = std::size_t(j);
-      double self = 0, others = 0;
-      for (int k = 0; k < Dim; ++k) self += gd[jj][std::size_t(k)] * w[std::size_t(k) * n + jj];
-      for (std::size_t p = start[jj]; p < start[jj + 1]; ++p)
-        for (int k = 0; k < Dim; ++k) others += g[p][std::size_t(k)] * w[std::size_t(k) * n + nbr[p]];
-      y[j] = mass_diag[jj] * x[j] + t2 * vol[jj] * (self - others);
-    }
+    for (long long j = 0; j < nn; ++j)
+      y[j] = mass_diag[std::size_t(j)] * x[j] + t2 * vol[std::size_t(j)] * transpose_row(std::size_t(j), wk);
   }
 
   // y += damping (block of K over each line)^-1 res.
@@ -387,16 +399,12 @@ template <class Real, int Dim>
 AcousticSchur<Real, Dim>::~AcousticSchur() = default;
 
 template <class Real, int Dim>
-std::size_t AcousticSchur<Real, Dim>::size() const {
-  return impl_->n;
-}
-template <class Real, int Dim>
 std::size_t AcousticSchur<Real, Dim>::coarse_size() const {
   return impl_->aggregates.start.empty() ? 0 : impl_->aggregates.count();
 }
 
 template <class Real, int Dim>
-void AcousticSchur<Real, Dim>::assemble(const SchurState<Real, Dim>& s, const NeighbourPairs<Dim>& pairs,
+void AcousticSchur<Real, Dim>::assemble(const SchurState<Real, Dim>& s, NeighbourPairs<Dim>&& pairs,
                                         const std::vector<double>& factor) {
   Impl& m = *impl_;
   const std::size_t n = s.n;
@@ -421,9 +429,9 @@ void AcousticSchur<Real, Dim>::assemble(const SchurState<Real, Dim>& s, const Ne
     m.inv_c2[i] = 1.0 / c2;
     m.mass_diag[i] = m.vol[i] / (rho * c2);
   }
-  m.start = pairs.start;
-  m.nbr = pairs.j;
-  m.g.resize(pairs.j.size());
+  m.start = std::move(pairs.start);
+  m.nbr = std::move(pairs.j);
+  m.g.resize(m.nbr.size());
   m.gd.resize(n);
   const long long nn = (long long)n;
 #pragma omp parallel for schedule(static)
@@ -445,21 +453,22 @@ void AcousticSchur<Real, Dim>::assemble(const SchurState<Real, Dim>& s, const Ne
     lo[std::size_t(k)] = double(s.x[k][0]);
     for (std::size_t i = 1; i < n; ++i) lo[std::size_t(k)] = std::min(lo[std::size_t(k)], double(s.x[k][i]));
   }
-  const auto bin = [&](int k, std::size_t i, double width) {
-    return (long long)std::floor((double(s.x[k][i]) - lo[std::size_t(k)]) / width + 0.5);
+  // Lines: the nearest row of spacing-wide bins (offset 0.5); aggregates: boxes (offset 0).
+  const auto bin = [&](int k, std::size_t i, double width, double offset) {
+    return (long long)std::floor((double(s.x[k][i]) - lo[std::size_t(k)]) / width + offset);
   };
   std::vector<std::array<long long, Dim>> key(n);
   std::vector<double> along(n);
   for (int axis = 0; axis < Dim; ++axis) {
     for (std::size_t i = 0; i < n; ++i) {
-      for (int k = 0; k < Dim; ++k) key[i][std::size_t(k)] = k == axis ? 0 : bin(k, i, s.spacing);
+      for (int k = 0; k < Dim; ++k) key[i][std::size_t(k)] = k == axis ? 0 : bin(k, i, s.spacing, 0.5);
       along[i] = double(s.x[axis][i]);
     }
     m.lines[std::size_t(axis)] = make_groups<Dim>(n, key, along);
   }
   const double width = Impl::aggregate_spacings * s.spacing;
   for (std::size_t i = 0; i < n; ++i) {
-    for (int k = 0; k < Dim; ++k) key[i][std::size_t(k)] = (long long)std::floor((double(s.x[k][i]) - lo[std::size_t(k)]) / width);
+    for (int k = 0; k < Dim; ++k) key[i][std::size_t(k)] = bin(k, i, width, 0.0);
     along[i] = 0;
   }
   m.aggregates = make_groups<Dim>(n, key, along);
@@ -495,24 +504,18 @@ void AcousticSchur<Real, Dim>::apply(const std::array<const Real*, Dim>& r_u, co
   std::vector<double>& b = m.b;
   std::vector<double>& y = m.y;
   // b = diag(V/rho) r_d + theta G^T (V r_u)
+  const auto ru = [&](int k, std::size_t i) { return double(r_u[k][i]); };
 #pragma omp parallel for schedule(static)
   for (long long j = 0; j < nn; ++j) {
     const std::size_t jj = std::size_t(j);
-    double self = 0, others = 0;
-    for (int k = 0; k < Dim; ++k) self += m.gd[jj][std::size_t(k)] * double(r_u[k][jj]);
-    for (std::size_t p = m.start[jj]; p < m.start[jj + 1]; ++p)
-      for (int k = 0; k < Dim; ++k) others += m.g[p][std::size_t(k)] * double(r_u[k][m.nbr[p]]);
-    b[jj] = m.vol[jj] * m.inv_rho[jj] * double(r_d[jj]) + m.theta * m.vol[jj] * (self - others);
+    b[jj] = m.vol[jj] * m.inv_rho[jj] * double(r_d[jj]) + m.theta * m.vol[jj] * m.transpose_row(jj, ru);
   }
   m.cycle(b.data(), y.data());
   // dd = y / c^2, da = r_u - theta rho^-1 G y
 #pragma omp parallel for schedule(static)
   for (long long i = 0; i < nn; ++i) {
     const std::size_t ii = std::size_t(i);
-    std::array<double, Dim> s{};
-    for (int k = 0; k < Dim; ++k) s[std::size_t(k)] = m.gd[ii][std::size_t(k)] * y[ii];
-    for (std::size_t p = m.start[ii]; p < m.start[ii + 1]; ++p)
-      for (int k = 0; k < Dim; ++k) s[std::size_t(k)] += m.g[p][std::size_t(k)] * y[m.nbr[p]];
+    const std::array<double, Dim> s = m.gradient_row(ii, y.data());
     for (int k = 0; k < Dim; ++k)
       out_u[k][ii] = Real(double(r_u[k][ii]) - m.theta * m.inv_rho[ii] * s[std::size_t(k)]);
     out_d[ii] = Real(y[ii] * m.inv_c2[ii]);

@@ -25,6 +25,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <memory>
+#include <utility>
 #include <vector>
 
 #include "particles/neighbourhood.hpp"
@@ -51,10 +52,11 @@ class AcousticSchur {
   AcousticSchur(const AcousticSchur&) = delete;
   AcousticSchur& operator=(const AcousticSchur&) = delete;
 
-  // grad_factor(r2): F with grad_i W_ij = F (r_i - r_j). Throws std::domain_error when a
-  // factorisation fails (a c^2 or density that is not positive, or a singular block).
+  // grad_factor(r2): F with grad_i W_ij = F (r_i - r_j). The pair list is kept (pass a temporary
+  // to move it in). Throws std::domain_error when a factorisation fails (a c^2 or density that is
+  // not positive, or a singular block).
   template <class Kernel>
-  void setup(const SchurState<Real, Dim>& s, const NeighbourPairs<Dim>& pairs, const Kernel& kernel) {
+  void setup(const SchurState<Real, Dim>& s, NeighbourPairs<Dim> pairs, const Kernel& kernel) {
     const auto t0 = std::chrono::steady_clock::now();
     std::vector<double> factor(pairs.j.size());
     for (std::size_t p = 0; p < pairs.j.size(); ++p) {
@@ -62,7 +64,7 @@ class AcousticSchur {
       for (int k = 0; k < Dim; ++k) r2 += pairs.r[p][std::size_t(k)] * pairs.r[p][std::size_t(k)];
       factor[p] = double(kernel.grad_factor(Real(r2)));
     }
-    assemble(s, pairs, factor);
+    assemble(s, std::move(pairs), factor);
     seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }
 
@@ -70,7 +72,6 @@ class AcousticSchur {
   void apply(const std::array<const Real*, Dim>& r_u, const Real* r_d, const std::array<Real*, Dim>& out_u,
              Real* out_d);
 
-  std::size_t size() const;
   std::size_t coarse_size() const;
   long setups() const { return setups_; }
   long applies() const { return applies_; }
@@ -82,7 +83,7 @@ class AcousticSchur {
   void cycle(const double* b, double* y);
 
  private:
-  void assemble(const SchurState<Real, Dim>& s, const NeighbourPairs<Dim>& pairs, const std::vector<double>& factor);
+  void assemble(const SchurState<Real, Dim>& s, NeighbourPairs<Dim>&& pairs, const std::vector<double>& factor);
 
   struct Impl;
   std::unique_ptr<Impl> impl_;

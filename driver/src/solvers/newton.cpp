@@ -210,6 +210,8 @@ class NewtonKrylov final : public FixedPointSolver<Real> {
     }
   }
 
+  bool preconditioned() const { return problem_.precondition && !zbasis_.empty(); }
+
   // out = w P^-1 (v / w): the preconditioner in the weighted variables.
   void precondition(const Fields& v, const Fields& out, std::size_t n) {
     const std::vector<double>& w = problem_.weights;
@@ -294,9 +296,8 @@ class NewtonKrylov final : public FixedPointSolver<Real> {
       int used = 0;
       for (int j = 0; j < m_; ++j) {
         const Fields& next = basis_[std::size_t(j) + 1];
-        const bool right = problem_.precondition && !zbasis_.empty();
-        if (right) precondition(basis_[std::size_t(j)], zbasis_[std::size_t(j)], n);
-        jacobian_times(z, g, right ? zbasis_[std::size_t(j)] : basis_[std::size_t(j)], next, znorm);
+        if (preconditioned()) precondition(basis_[std::size_t(j)], zbasis_[std::size_t(j)], n);
+        jacobian_times(z, g, preconditioned() ? zbasis_[std::size_t(j)] : basis_[std::size_t(j)], next, znorm);
         ++counts_.krylov;
         std::vector<std::vector<Real*>> prev;
         for (int i = 0; i <= j; ++i) prev.push_back(ptrs(basis_[std::size_t(i)]));
@@ -333,7 +334,7 @@ class NewtonKrylov final : public FixedPointSolver<Real> {
       }
       {
         // delta += Z y (flexible: the preconditioned directions), or V y.
-        const std::vector<Fields>& dirs = problem_.precondition && !zbasis_.empty() ? zbasis_ : basis_;
+        const std::vector<Fields>& dirs = preconditioned() ? zbasis_ : basis_;
         std::vector<std::vector<Real*>> bs;
         for (int j = 0; j < used; ++j) bs.push_back(ptrs(dirs[std::size_t(j)]));
         block_ops::add_combination(ptrs(step_), bs, y, n);
