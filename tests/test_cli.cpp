@@ -155,7 +155,20 @@ INSTANTIATE_TEST_SUITE_P(
                       BadInput{"normal-impact --nx 20 --hdx 0.4", "no neighbour"},
                       BadInput{"normal-impact --nx 8 --dim 3 --precision float --hdx 1e-30", "smoothing length"},
                       BadInput{"normal-impact --nx 8 --hdx 1e-300", "smoothing length"},
-                      BadInput{"normal-impact --mach 1e-300", "sound speed"},
+                      BadInput{"acoustic-wave --mach 1e-300", "sound speed"},
+                      BadInput{"normal-impact --mach 1e-300", "--mach at least 2.22e-14"},
+                      // Settings the precision cannot resolve (each passed before --energy-bound came):
+                      BadInput{"taylor-green --mach 1e-8", "below what double resolves"},
+                      BadInput{"normal-impact --precision float --mach 1e-6", "or --precision double"},
+                      BadInput{"acoustic-wave --precision float --amplitude 1e-6", "amplitude of at least 1.19e-05"},
+                      BadInput{"normal-impact --tol 1e-300", "underflow in double"},
+                      BadInput{"normal-impact --precision float --tol 1e-20", "underflow in float"},
+                      BadInput{"normal-impact --precision float --tol-max 1e-25", "--tol-max"},
+                      BadInput{"normal-impact --tol 1e-300 --dt-min 1e-300 --max-iters 1", "underflow"},
+                      BadInput{"normal-impact --tol 1e-100 --dt-min 1e-300", "clock"},
+                      BadInput{"normal-impact --energy-bound 0", "--energy-bound"},
+                      BadInput{"normal-impact --energy-bound nan", "--energy-bound"},
+                      BadInput{"normal-impact --scheme rk4 --allow-unconverged", "applies to the IMP"},
                       // Options that do not apply to the chosen scheme, solver or step control.
                       BadInput{"normal-impact --scheme heun --alpha 0.5", "--alpha applies to the IMP schemes"},
                       BadInput{"normal-impact --scheme symplectic --positions start", "--positions applies"},
@@ -234,7 +247,7 @@ TEST(Cli, LeadingZeroIsDecimal) {
 // defaults in the configuration.
 TEST(Cli, DefaultsOfOtherSchemesAreNotRefused) {
   const fs::path out = scratch("defaults");
-  const Result r = impsph("run normal-impact --nx 8 --steps 2 --scheme heun --quiet --out " + out.string());
+  const Result r = impsph("run normal-impact --nx 8 --steps 2 --scheme heun --cfl 0.25 --quiet --out " + out.string());
   EXPECT_EQ(r.code, 0) << r.output;
   fs::remove_all(out);
 }

@@ -46,9 +46,10 @@ std::vector<std::string> checkpoints(const fs::path& dir) {
   return out;
 }
 
-// A step that never converges (tolerance 1e-300, up to 1e7 iterations): only a signal ends it.
+// A step that never converges (tolerance 1e-150, near the smallest a double residual resolves;
+// up to 1e7 iterations): only a signal ends it.
 std::vector<std::string> endless(const fs::path& out) {
-  return {"run", "normal-impact", "--nx", "8", "--tol", "1e-300", "--max-iters", "10000000", "--dt-control", "fixed",
+  return {"run", "normal-impact", "--nx", "8", "--tol", "1e-150", "--max-iters", "10000000", "--dt-control", "fixed",
           "--quiet", "--out", out.string()};
 }
 
@@ -497,18 +498,76 @@ TEST(Limits, AdaptiveRunStopsAtMaxSteps) {
   fs::remove_all(out);
 }
 
-// Unconverged steps are reported on stderr and in summary.json, with --quiet too.
+// Unconverged steps a user asked for (a fixed iteration count) are reported on stderr and in
+// summary.json, with --quiet too.
 TEST(Warnings, UnconvergedStepsAreAlwaysReported) {
   const fs::path out = scratch("unconverged");
-  const Result r = impsph("run normal-impact --nx 8 --steps 3 --max-iters 2 --dt-control fixed --quiet --out " +
-                          out.string());
+  const Result r = impsph("run normal-impact --nx 8 --steps 3 --max-iters 2 --dt-control fixed --allow-unconverged "
+                          "--energy-bound inf --quiet --out " + out.string());
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_NE(r.output.find("warning: 3 of 3 steps ended with an unconverged fixed point"), std::string::npos) << r.output;
   const auto j = summary(out);
+  EXPECT_EQ(j["status"], "ok");
   EXPECT_EQ(j["unconverged_steps"], 3);
   EXPECT_EQ(j["first_unconverged_step"], 1);
   ASSERT_FALSE(j["warnings"].empty());
   fs::remove_all(out);
+}
+
+// A run is "ok" only if it did what was asked to the accuracy asked. Each of these ended "ok",
+// exit 0, before: now "suspect" (exit 4), with complete files and a message that says why.
+struct SuspectRun {
+  const char* args;
+  const char* why;
+};
+void PrintTo(const SuspectRun& s, std::ostream* os) { *os << s.args; }
+class Suspect : public ::testing::TestWithParam<SuspectRun> {};
+
+TEST_P(Suspect, RunEndsSuspectWithItsFilesComplete) {
+  const fs::path out = scratch("suspect");
+  const Result r = impsph(std::string("run ") + GetParam().args + " --quiet --out " + out.string());
+  EXPECT_EQ(r.code, 4) << r.output;
+  EXPECT_NE(r.output.find("the result is suspect"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find(GetParam().why), std::string::npos) << r.output;
+  const auto j = summary(out);
+  EXPECT_EQ(j["status"], "suspect");
+  EXPECT_EQ(j["exit_code"], 4);
+  EXPECT_NE(j["message"].get<std::string>().find("What may help"), std::string::npos);
+  const long steps = j["steps"].get<long>();
+  EXPECT_EQ(lines(out / "energy.csv"), std::size_t(steps) + 2);  // header, step 0, every step
+  EXPECT_EQ(lines(out / "solver.csv"), std::size_t(steps) + 1);
+  fs::remove_all(out);
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Status, Suspect,
+    ::testing::Values(
+        // The cases, smaller: 15 of 15 relaxed steps unconverged, +4875 % of E0 at nx 40.
+        SuspectRun{"normal-impact --scheme imp-arithmetic --positions start --solver relax --relax auto --alpha 0 "
+                   "--mindec 0.3333333 --inc 0.2 --max-iters 15 --precision float --nx 20 --hdx 4 --mach 0.01 --cfl 2 "
+                   "--dt-control fixed --steps 6",
+                   "unconverged"},
+        SuspectRun{"normal-impact --nx 12 --solver newton --cfl 20 --dt-control fixed --steps 3 --max-iters 5",
+                   "unconverged"},
+        SuspectRun{"normal-impact --nx 20 --scheme rk4 --cfl 2", "more than --energy-bound 0.1"},
+        SuspectRun{"normal-impact --nx 20 --mach 1e-10 --steps 20", "more than --energy-bound 0.1"},
+        // A fixed iteration count allowed, the energy still bounded.
+        SuspectRun{"normal-impact --nx 12 --steps 3 --max-iters 2 --dt-control fixed --allow-unconverged",
+                   "--energy-bound"}),
+    [](const auto& info) { return "case" + std::to_string(info.index); });
+
+// --energy-bound sets what "ok" allows: RK4 beyond its limit is ok with the bound off, and warned
+// about; its drift (-20 %) within a bound of 0.5 is ok too.
+TEST(Status, EnergyBoundIsTheUsersChoice) {
+  for (const char* bound : {"inf", "0.5"}) {
+    const fs::path out = scratch("bound");
+    const Result r = impsph(std::string("run normal-impact --nx 20 --scheme rk4 --cfl 2 --energy-bound ") + bound +
+                            " --quiet --out " + out.string());
+    EXPECT_EQ(r.code, 0) << bound << r.output;
+    EXPECT_NE(r.output.find("warning: the state energy changed by"), std::string::npos) << r.output;
+    EXPECT_EQ(summary(out)["status"], "ok");
+    fs::remove_all(out);
+  }
 }
 
 // More threads than cores: a warning (in summary.json too); far more: refused.

@@ -144,12 +144,15 @@ INSTANTIATE_TEST_SUITE_P(Grid, DefaultsHold,
 
 // Explicit schemes reject a step that ends in a state that is not physical (a density that is
 // not positive): RK4 at CFL 5, far beyond its limit, is cut until its steps stay physical. (It
-// does not make RK4 accurate there: the energy still grows; only the IMP keeps it.)
+// does not make RK4 accurate there: the energy still grows, so the run ends "suspect"; only the
+// IMP keeps it.)
 TEST(StepControl, ExplicitSchemesRetryUnphysicalSteps) {
   const fs::path d = scratch("explicit");
   const Result r = impsph::test::run_impsph("run normal-impact --nx 20 --cfl 5 --scheme rk4 --quiet --out " + d.string());
-  EXPECT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(r.code, 4) << r.output;
   const auto j = nlohmann::json::parse(slurp(d / "summary.json"));
+  EXPECT_EQ(j["status"], "suspect");
+  EXPECT_GT(std::fabs(j["drift_state"].get<double>()), 0.1);
   EXPECT_GT(j["rejected_steps"].get<long>(), 0);
   EXPECT_LT(j["cfl_mean"].get<double>(), 5.0);
   fs::remove_all(d);

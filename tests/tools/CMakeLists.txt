@@ -16,3 +16,6 @@ set_tests_properties(Tools.SchurStudy PROPERTIES TIMEOUT 120)
 
 # The README's and docs/solver.md's preconditioner numbers against docs/precond.csv.
 add_test(NAME Tools.PrecondNumbers COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_precond_numbers.py)
+
+# The README's exit codes and statuses are the driver's.
+add_test(NAME Tools.ExitCodes COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_exit_codes.py)

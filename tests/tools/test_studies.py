@@ -15,7 +15,7 @@ import unittest
 TOOLS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "tools")
 sys.path.insert(0, TOOLS)
 
-from impsph_tools import accuracy, batch, defaults, dispersion, scaling, stability  # noqa: E402
+from impsph_tools import accuracy, batch, defaults, dispersion, runs, scaling, stability  # noqa: E402
 
 BINARY = os.environ.get("IMPSPH", "")
 TINY = ["--nx", "8", "--t-end", "0.5", "--schemes", "rk4,imp-geometric", "--cfls", "0.5,8"]
@@ -61,12 +61,13 @@ class Studies(unittest.TestCase):
             expected = (r["status"] == "ok" and int(r["unconverged_steps"]) == 0 and
                         abs(float(r["drift_state"])) <= stability.HOLD_DRIFT)
             self.assertEqual(r["holds"] == "True", expected, r)
-        # Adaptive rk4 at CFL 8 does not diverge: its step is cut (far) below the requested CFL.
+        # Adaptive rk4 at CFL 8 does not diverge: its step is cut (far) below the requested CFL (its
+        # energy may still leave --energy-bound: "suspect" is a run that reached its end).
         if batch.has_anderson(BINARY):
             cut = next(r for r in rows if r["scheme"] == "rk4, adaptive" and float(r["cfl"]) == 8)
-            self.assertEqual(cut["status"], "ok")
+            self.assertIn(cut["status"], runs.FINISHED)
             self.assertLess(float(cut["cfl_mean"]), 8)
-        self.assertTrue(all(r["status"] in ("ok", "diverged") for r in rows))
+        self.assertTrue(all(r["status"] in runs.FINISHED + ("diverged",) for r in rows))
         rk4 = {float(r["cfl"]): r for r in rows if r["scheme"] == "rk4"}
         self.assertEqual(float(rk4[0.5]["t_c0_end"]), 0.5)
         self.assert_png("stability.png")
@@ -102,7 +103,7 @@ class Studies(unittest.TestCase):
         self.assertEqual(len(rows), 2 + imp_rows * imp_lines + adaptive_rows)
         for r in rows:
             finite = all(math.isfinite(float(r[k])) for k in ("velocity_l2", "density_l2"))
-            self.assertEqual(finite, r["status"] == "ok", r)
+            self.assertEqual(finite, r["status"] in runs.FINISHED, r)  # errors of every run that reached the end
         for name in ("accuracy_energy.png", "accuracy_fields.png"):
             self.assert_png(name)
 

@@ -86,7 +86,7 @@ def read_vtp(path):
 def final_fields(result, t_end):
     """Velocity and density by particle id at t c0 = t_end, or None when the run did not get there."""
     s = result.summary
-    if s["status"] != "ok" or not math.isclose(s["t_c0"], t_end, rel_tol=1e-9):
+    if not runs.finished(s) or not math.isclose(s["t_c0"], t_end, rel_tol=1e-9):
         return None
     with open(os.path.join(result.directory, "particles.pvd")) as f:
         last = re.findall(r'file="([^"]+)"', f.read())[-1]
@@ -113,7 +113,7 @@ def field_errors(fields, ref):
 def exact_errors(result, t_end):
     """(velocity, density) relative L2 errors against the scene's exact solution at t c0 = t_end (error.csv)."""
     s = result.summary
-    if s["status"] != "ok" or not math.isclose(s["t_c0"], t_end, rel_tol=1e-9):
+    if not runs.finished(s) or not math.isclose(s["t_c0"], t_end, rel_tol=1e-9):
         return math.nan, math.nan
     e = runs.read_csv(os.path.join(result.directory, "error.csv"))
     return e["u_l2"][-1], e["rho_l2"][-1]
@@ -154,14 +154,14 @@ def pareto_front(points):
 
 
 def _usable(row, metric):
-    return row["status"] == "ok" and math.isfinite(row[metric]) and row[metric] > 0
+    return runs.finished(row) and math.isfinite(row[metric]) and row[metric] > 0
 
 
 def _panel(ax, rows, lines, metric, cost):
     for line in lines:
         mine = [r for r in rows if r["line"] == line]
         good = [r for r in mine if _usable(r, metric)]
-        diverged = sum(r["status"] != "ok" for r in mine)
+        diverged = sum(not runs.finished(r) for r in mine)
         colour = COLOURS.get(line, "black")
         for series, (marker, _) in SERIES_MARKERS.items():
             pts = [(r[cost], r[metric]) for r in good if r["series"] == series]
@@ -242,7 +242,7 @@ def report(rows, lines, header):
     for line in lines:
         cells = [cheapest(rows, line, metric, target) for metric, target in TARGETS]
         out.append(f"| {line.label} | " + " | ".join(_describe(c) if c else "-" for c in cells) + " |")
-    diverged = [f"{r['line'].label} CFL {r['cfl']:g}" for r in rows if r["status"] != "ok"]
+    diverged = [f"{r['line'].label} CFL {r['cfl']:g}" for r in rows if not runs.finished(r)]
     if diverged:
         out += ["", "Diverged (listed in accuracy.csv, left out of the charts): " + ", ".join(diverged) + "."]
     return "\n".join(out) + "\n"

@@ -104,7 +104,7 @@ def run_all(binary, out, nx, cfls, amplitude, jobs, log=print):
         x = w_h * dt_c0(cfl, nx)
         row = {"scheme": scheme, "cfl": cfl, "status": s["status"], "steps": s["steps"], "x": x,
                "theory_phase_speed_imp": float(imp_phase_speed(x))}
-        if s["status"] == "ok" and s["steps"] >= 3:
+        if runs.finished(s) and s["steps"] >= 3:
             rot, amp = measure(d)
             row.update(rotation=rot, amplification=amp, phase_speed=rot / x,
                        amplitude_per_period=amp ** (2 * math.pi / rot) if rot > 0 else math.nan)

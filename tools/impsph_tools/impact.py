@@ -24,7 +24,7 @@ def panel_settings(panel, cfl, tol, iters, alpha):
         return (["--tol", tol],
                 f"requested CFL {cfl:g}, adaptive steps, Anderson, mid-point positions, every step to tol {tol:g}")
     return (["--dt-control", "fixed", "--solver", "relax", "--relax", "fixed", "--alpha", alpha, "--max-iters", iters,
-             "--positions", "start"],
+             "--positions", "start", "--allow-unconverged"],
             f"paper's set-up: CFL {cfl:g} fixed, {iters} relaxed iterations (alpha {alpha:g}), positions at the step start")
 
 

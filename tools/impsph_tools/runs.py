@@ -23,6 +23,16 @@ def scene_names(binary):
     return match.group(1).split("|") if match else []
 
 
+# Statuses of a run that reached its end: "suspect" (exit 4) finished too, with unconverged steps or
+# a state energy beyond --energy-bound, which the studies measure rather than discard.
+FINISHED = ("ok", "suspect")
+
+
+def finished(summary):
+    """Whether the run of this summary.json reached its end (ok or suspect)."""
+    return summary is not None and summary.get("status") in FINISHED
+
+
 def run(binary, out, args, quiet=True, check=True, scene=SCENE):
     """Runs `impsph run SCENE ARGS --out OUT`; returns (exit code, summary dict or None)."""
     # The study owns its run directories: a run again replaces the last one's files.
@@ -30,7 +40,7 @@ def run(binary, out, args, quiet=True, check=True, scene=SCENE):
     if quiet:
         cmd.append("--quiet")
     proc = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    if proc.returncode not in (0, 3):
+    if proc.returncode not in (0, 3, 4):  # ok, diverged, suspect: results to report
         sys.stderr.write(proc.stderr)
         if check:
             raise RuntimeError(f"impsph failed ({proc.returncode}): {' '.join(cmd)}")

@@ -12,7 +12,7 @@ all to the tolerance --tol (default 1e-8).
 
 import numpy as np
 
-from . import batch, figures
+from . import batch, figures, runs
 
 CSV_HEADER = ["scheme", "cfl", "status", "t_c0_end", "drift_state", "max_state_vs_int", "steps", "sweeps", "wall_s",
               "solver", "positions", "alpha", "max_iters", "unconverged_steps", "residual_worst", "dt_c0",
@@ -56,7 +56,7 @@ def _cut(row):
 
 
 def _cell_text(row):
-    if row["status"] != "ok":
+    if not runs.finished(row):
         start = row["t_c0_end"]
         return f"diverged\nin step {row['steps'] + 1}\nt c0 {start:.3g} \u2192 {start + row['dt_c0']:.3g}"
     text = ("holds\n" if row["holds"] else "") + f"{row['drift_state']:+.1e}"
@@ -77,7 +77,7 @@ def plot(rows, out, plt, nx, t_end, scene="normal-impact"):
     cell = {(r["scheme"], r["cfl"]): r for r in rows}
     drift = np.full((len(schemes), len(cfls)), np.nan)
     for (scheme, cfl), r in cell.items():
-        if r["status"] == "ok":
+        if runs.finished(r):
             drift[schemes.index(scheme), cfls.index(cfl)] = max(abs(r["drift_state"]), DRIFT_FLOOR)
     finite = drift[np.isfinite(drift)]
     norm = LogNorm(vmin=max(DRIFT_FLOOR, finite.min() if finite.size else DRIFT_FLOOR),
@@ -87,7 +87,7 @@ def plot(rows, out, plt, nx, t_end, scene="normal-impact"):
     image = ax.imshow(np.ma.masked_invalid(drift), cmap="viridis", norm=norm, aspect="auto")
     for (scheme, cfl), r in cell.items():
         i, j = schemes.index(scheme), cfls.index(cfl)
-        if r["status"] != "ok":
+        if not runs.finished(r):
             ax.add_patch(Rectangle((j - 0.5, i - 0.5), 1, 1, facecolor="0.85", edgecolor="0.45", hatch="///", lw=0))
             colour = "black"
         else:
@@ -113,10 +113,10 @@ def _line_summary(label, rows):
     mine = sorted((r for r in rows if r["scheme"] == label), key=lambda r: r["cfl"])
     ok = [f"{r['cfl']:g} ({r['drift_state']:+.1e}" + (f", CFL mean {r['cfl_mean']:.2g}" if _cut(r) else "") +
           (f", {r['unconverged_steps']} unconverged" if r["unconverged_steps"] else "") + ")"
-          for r in mine if r["status"] == "ok"]
+          for r in mine if runs.finished(r)]
     held = [f"{r['cfl']:g}" for r in mine if r["holds"]]
     failed = [f"{r['cfl']:g} (step {r['steps'] + 1}, from t c0 {r['t_c0_end']:.3g})" for r in mine
-              if r["status"] != "ok"]
+              if not runs.finished(r)]
     parts = (["holds at CFL " + ", ".join(held)] if held else ["holds nowhere"]) + \
             (["reaches the end at CFL " + ", ".join(ok)] if ok else []) + \
             (["diverges at CFL " + ", ".join(failed)] if failed else [])

@@ -31,6 +31,11 @@ options::Table<LimitSettings> limit_options() {
                   .require<long long>([](long long v) { return v >= 1 && v <= 1'000'000'000'000'000LL; },
                                       "be in [1, 1e15]")
                   .restartable());
+  t.push_back(options::number("energy-bound", &S::energy_bound,
+                              "status ok needs the state energy within this fraction of E0 at the end (inf: no bound)")
+                  .require<double>([](double v) { return v > 0; }, "be > 0 or inf")
+                  .restartable()
+                  .later_addition());
   return t;
 }
 
@@ -93,9 +98,50 @@ void check_applicable(const RunConfig& c, const std::vector<std::string>& given)
     }
 }
 
+namespace {
+
+// Settings the working precision cannot resolve: a flow whose density perturbation is a few
+// rounding units of rho0 (its pressure c0^2 (rho - rho0) is then rounding noise), and a tolerance
+// below which the squared residuals the solvers sum underflow, so that "converged" means nothing.
+template <class Real>
+void check_resolvable(const RunConfig& c, const Scene& sc) {
+  const char* precision = sizeof(Real) == 4 ? "float" : "double";
+  // 100 rounding units: the perturbation resolved to 1 %; below, the state energy wanders by
+  // tens of per cent (measured: --mach 1e-8 in double on taylor-green).
+  const double resolution = 100 * double(std::numeric_limits<Real>::epsilon());
+  if (sc.perturbation > 0 && sc.perturbation < resolution) {
+    const int k = sc.perturbation_mach_power;
+    const std::string fix =
+        k > 0 ? fmt::format("--mach at least {:.3g}", c.scene.mach * std::pow(resolution / sc.perturbation, 1.0 / k))
+              : fmt::format("a scene amplitude of at least {:.3g}", resolution);
+    throw std::invalid_argument(fmt::format(
+        "{} gives density perturbations of {:.3g} rho0, below what {} resolves ({:.3g} rho0: 100 rounding units); "
+        "needs {}{}",
+        k > 0 ? "--mach " + options::format(c.scene.mach) : "--amplitude " + options::format(c.scene.amplitude),
+        sc.perturbation, precision, resolution, fix, sizeof(Real) == 4 ? ", or --precision double" : ""));
+  }
+  if (!is_implicit(c.integrator.scheme)) return;
+  const double tol_floor = std::sqrt(double(std::numeric_limits<Real>::min()));
+  const auto check_tol = [&](const char* option, double tol) {
+    if (tol < tol_floor)
+      throw std::invalid_argument(fmt::format(
+          "{} {:.3g} is below {:.3g}, where the squared residuals the solvers sum underflow in {}: no step can be "
+          "told converged; use at least that (a residual near {:.0e} is the rounding floor in {})",
+          option, tol, tol_floor, precision, std::numeric_limits<Real>::epsilon(), precision));
+  };
+  check_tol("--tol", c.integrator.tol);
+  check_tol("--tol-max", c.integrator.effective_tol_max());
+}
+
+}  // namespace
+
 void validate(const RunConfig& c) {
   options::validate(all_options(), c);
-  make_scene(c.scene);  // the scene checks the parameters it cannot set up
+  const Scene sc = make_scene(c.scene);  // the scene checks the parameters it cannot set up
+  if (c.machine.precision == "float")
+    check_resolvable<float>(c, sc);
+  else
+    check_resolvable<double>(c, sc);
   if (c.output.out.empty()) throw std::invalid_argument("--out DIR is required");
   if (c.machine.threads > thread_cap())
     throw std::invalid_argument(fmt::format("--threads {} is far more than the {} cores of this machine (at most {})",

@@ -25,6 +25,7 @@ struct MachineSettings {
 // Bounds on the work of a run.
 struct LimitSettings {
   long max_steps = 10'000'000;  // a run whose settings imply more steps is refused
+  double energy_bound = 0.1;     // |E - E0| / E0 above it: status "suspect"
 };
 
 struct RunConfig {

@@ -25,6 +25,14 @@ namespace impsph {
 
 namespace {
 
+// "What may help: a, b or c".
+std::string what_may_help(const std::vector<std::string>& remedies) {
+  std::string s = "What may help: ";
+  for (std::size_t k = 0; k < remedies.size(); ++k)
+    s += (k ? (k + 1 == remedies.size() ? " or " : ", ") : "") + remedies[k];
+  return s;
+}
+
 // SIGINT, SIGTERM, SIGHUP, SIGPIPE, SIGQUIT (Ctrl-\) and a batch system's limits, SIGXCPU (CPU
 // time) and SIGXFSZ (file size), ask the run to stop: the fixed-point loop checks at every
 // iteration, the run loop after every step, and the run ends "interrupted" with its files
@@ -261,6 +269,17 @@ class Simulation final : public RunObserver<Real, Dim>, public Persistent {
           "raise --max-steps, or run a larger --cfl, a smaller --t-end or fewer --steps",
           planned, loop.clock.step > 0 ? fmt::format("from step {} to ", loop.clock.step) : "", cfg_.run.t_end, dt,
           cfg_.run.cfl, run_.adaptive() ? "; an adaptive run takes at least as many" : "", limit));
+    // The smallest step must move the clock by what it says: 1000 units of the clock's rounding
+    // at the end of the run resolve it to 0.1 %.
+    if (run_.adaptive() && std::isfinite(run_.t_end)) {
+      const double floor = 1000 * (std::nextafter(run_.t_end, HUGE_VAL) - run_.t_end);
+      if (!(loop.control.dt_min() >= floor))
+        throw std::invalid_argument(fmt::format(
+            "--dt-min {} gives a smallest step of {:.3g} t c0, which the clock (a double) does not resolve at --t-end "
+            "{}; it needs --dt-min at least {:.3g}",
+            options::format(cfg_.run.effective_dt_min()), run_.time_in_units(loop.control.dt_min()), cfg_.run.t_end,
+            cfg_.run.effective_dt_min() * floor / loop.control.dt_min()));
+    }
   }
 
   // Makes the output directory the run's: created, locked, no other run's files in it (unless
@@ -367,9 +386,7 @@ class Simulation final : public RunObserver<Real, Dim>, public Persistent {
     } else {
       h.push_back("an IMP scheme (--scheme imp-geometric)");
     }
-    std::string s = "What may help: ";
-    for (std::size_t k = 0; k < h.size(); ++k) s += (k ? (k + 1 == h.size() ? " or " : ", ") : "") + h[k];
-    return s;
+    return what_may_help(h);
   }
 
   void fail(int code, const std::string& what) {
@@ -492,20 +509,13 @@ class Simulation final : public RunObserver<Real, Dim>, public Persistent {
         message_ += std::string("; then: ") + e.what();
       }
     }
-    // A run can stay finite and still be garbage: say so when the state energy moved by more
-    // than 10 % (an explicit scheme beyond its stability limit, or an unconverged IMP).
-    const double drift = (loop.ledger.now.total() - loop.ledger.E0) / loop.ledger.energy_scale();
-    if (code_ == exit_code::ok && std::fabs(drift) > 0.1)
-      warnings_.push_back(fmt::format("the state energy changed by {:+.1f} % over the run", 100 * drift));
-    if (loop.stats.unconverged > 0)
-      warnings_.push_back(fmt::format(
-          "{} of {} steps ended with an unconverged fixed point (the first: step {}; worst residual {:.3g}, --tol {})",
-          loop.stats.unconverged, loop.clock.step, first_unconverged_, loop.stats.worst_residual, cfg_.integrator.tol));
+    judge_result();
     try {
       save_summary();
     } catch (const std::exception& e) {
       if (message_ != e.what()) std::fprintf(stderr, "impsph: %s\n", e.what());  // else it is said below
-      if (code_ == exit_code::ok || code_ == exit_code::interrupted) code_ = exit_code::failure;
+      if (code_ == exit_code::ok || code_ == exit_code::suspect || code_ == exit_code::interrupted)
+        code_ = exit_code::failure;
     }
     if (!comm().root()) return;
     // Warnings are not progress: --quiet does not hide them.
@@ -514,8 +524,56 @@ class Simulation final : public RunObserver<Real, Dim>, public Persistent {
     if (!message_.empty()) std::fprintf(stderr, "impsph: %s\n", message_.c_str());
     if (!cfg_.output.quiet && code_ == exit_code::ok)
       std::fprintf(stderr, "impsph: %s, %zu particles, %ld steps, %ld sweeps, state drift %+.3e, %.2f s\n",
-                   cfg_.integrator.scheme.c_str(), total_particles(), loop.clock.step, loop.stats.sweeps, drift,
+                   cfg_.integrator.scheme.c_str(), total_particles(), loop.clock.step, loop.stats.sweeps, state_drift(),
                    seconds_since(wall0_));
+  }
+
+  // A run can stay finite and still be garbage: "ok" needs every step converged (unless
+  // --allow-unconverged) and the state energy within --energy-bound of E0 (an explicit scheme
+  // beyond its stability limit, an unconverged IMP). (No step is below --dt-min: adaptive control
+  // stops as diverged before that.) Otherwise the status is "suspect"; files are kept whole.
+  void judge_result() {
+    const RunLoop<Real, Dim>& loop = *run_.loop;
+    const double drift = state_drift();
+    const bool finished = code_ == exit_code::ok;  // a run that stopped early has its own status
+    std::vector<std::string> faults;
+    const std::string drifted = fmt::format("the state energy changed by {:+.3g} % over the run", 100 * drift);
+    if (finished && !(std::fabs(drift) <= cfg_.limits.energy_bound))  // NaN drift is a fault too
+      faults.push_back(drifted + fmt::format(", more than --energy-bound {}", options::format(cfg_.limits.energy_bound)));
+    else if (finished && std::fabs(drift) > LimitSettings{}.energy_bound)
+      warnings_.push_back(drifted);
+    if (loop.stats.unconverged > 0) {
+      const std::string unconverged = fmt::format(
+          "{} of {} steps ended with an unconverged fixed point (the first: step {}; worst residual {:.3g}, --tol {})",
+          loop.stats.unconverged, loop.clock.step, first_unconverged_, loop.stats.worst_residual, cfg_.integrator.tol);
+      (finished && !cfg_.integrator.allow_unconverged ? faults : warnings_).push_back(unconverged);
+    }
+    if (faults.empty()) return;
+    status_ = "suspect";
+    code_ = exit_code::suspect;
+    message_ = "the result is suspect (the files are complete): ";
+    for (std::size_t k = 0; k < faults.size(); ++k) message_ += (k ? "; " : "") + faults[k];
+    message_ += ". " + suspect_hint(loop.stats.unconverged > 0 && !cfg_.integrator.allow_unconverged);
+  }
+
+  // (E - E0) / E0, as summary.json's drift_state.
+  double state_drift() const {
+    const Ledger& l = run_.loop->ledger;
+    return (l.now.total() - l.E0) / l.energy_scale();
+  }
+
+  std::string suspect_hint(bool unconverged) const {
+    std::vector<std::string> h;
+    if (unconverged) {
+      h.push_back(fmt::format("more --max-iters (now {})", cfg_.integrator.max_iters));
+      if (!run_.adaptive()) h.push_back("--dt-control adaptive");
+      h.push_back("--allow-unconverged if a fixed iteration count is meant");
+    } else {
+      h.push_back(fmt::format("a smaller --cfl (now {})", cfg_.run.cfl));
+      if (!is_implicit(cfg_.integrator.scheme)) h.push_back("an IMP scheme (--scheme imp-geometric)");
+    }
+    h.push_back("a larger --energy-bound if the drift is expected");
+    return what_may_help(h);
   }
 
   RunConfig cfg_;
@@ -562,6 +620,16 @@ int dispatch(const RunConfig& cfg, const CheckpointReader* ck, const std::vector
     warnings.push_back(fmt::format("--threads {} is more than the {} cores of this machine: the threads share them "
                                    "and every sweep waits for the slowest",
                                    cfg.machine.threads, machine_cores()));
+    std::fprintf(stderr, "impsph: warning: %s\n", warnings.back().c_str());
+  }
+  // The residual is in units of rho0 and c0: a tolerance that is not small against the flow's
+  // own density perturbation leaves a fixed-point error of the order of the flow (at Ma 1e-7 and
+  // the default --tol the state energy drifts by 10 % in 20 steps).
+  const double perturbation = make_scene(cfg.scene).perturbation;
+  if (is_implicit(cfg.integrator.scheme) && cfg.integrator.tol > 1e-2 * perturbation) {
+    warnings.push_back(fmt::format("--tol {} is not small against the flow's density perturbation ({:.3g} rho0): the "
+                                   "fixed point's error is a sizeable part of the flow; use --tol {:.1g} or less",
+                                   cfg.integrator.tol, perturbation, 1e-2 * perturbation));
     std::fprintf(stderr, "impsph: warning: %s\n", warnings.back().c_str());
   }
   if (cfg.machine.threads > 0) omp_set_num_threads(cfg.machine.threads);

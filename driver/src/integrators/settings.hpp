@@ -18,6 +18,7 @@ struct IntegratorSettings {
   double tol_max = -1;   // on the largest per-particle residual (-1: 100 tol)
   double tol_power = std::numeric_limits<double>::infinity();  // on the power residual (inf: off)
   int max_iters = 50;
+  bool allow_unconverged = false;  // a fixed iteration count is meant: unconverged steps are no fault
 
   double effective_tol_max() const { return tol_max < 0 ? 100.0 * tol : tol_max; }
 };
@@ -56,6 +57,12 @@ inline const options::Table<IntegratorSettings>& integrator_options() {
     t.push_back(options::number("max-iters", &S::max_iters, "fixed-point iterations per step at most")
                     .require<long long>([](long long v) { return v >= 1 && v <= 10000000; }, "be in [1, 1e7]")
                     .when_given(imp_only("max-iters")));
+    t.push_back(options::flag("allow-unconverged", &S::allow_unconverged,
+                              "IMP: steps that end unconverged at --max-iters are what was asked (a fixed iteration "
+                              "count, as the paper's runs); without it they make the run's status \"suspect\"")
+                    .when_given(imp_only("allow-unconverged"))
+                    .restartable()
+                    .later_addition());
     return t;
   }();
   return rows;

@@ -42,6 +42,7 @@ Scene acoustic_wave(const SceneParams& p) {
   };
   sc.exact.u_scale = A * c0 / std::sqrt(2.0);
   sc.exact.rho_scale = rho0 * A / std::sqrt(2.0);
+  sc.perturbation = A;
   return sc;
 }
 

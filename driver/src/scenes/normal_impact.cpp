@@ -20,6 +20,8 @@ Scene normal_impact(const SceneParams& p) {
   sc.c0 = U / p.mach;
   sc.rho0 = rho0;
   sc.terms = Terms{};  // pressure only
+  sc.perturbation = U / sc.c0;  // the impact's pressure rho0 c0 U
+  sc.perturbation_mach_power = 1;
   const double dx = sc.dx, volume = std::pow(sc.dx, dim);
   sc.particle = [=](std::size_t q) {
     ParticleInit pi;

@@ -47,6 +47,10 @@ struct Scene {
   Terms terms;                                       // the forces the scene needs
   Domain domain;                                     // boundaries per axis (open by default), box
   ExactSolution exact;                               // none by default
+  // The scale of |rho - rho0| / rho0 its flow makes, proportional to Ma^perturbation_mach_power
+  // (0: set by another parameter): what the working precision must resolve.
+  double perturbation = 0;
+  int perturbation_mach_power = 0;
 };
 
 // A scene of nx^dim particles across a box of length 1 (also the time unit's length): spacing,

@@ -40,6 +40,8 @@ Scene taylor_green(const SceneParams& p) {
   // RMS of the velocity U / sqrt(2); of the density perturbation p / c0^2 to leading order in Ma.
   sc.exact.u_scale = U / std::sqrt(2.0);
   sc.exact.rho_scale = rho0 * p.mach * p.mach / 4;
+  sc.perturbation = p.mach * p.mach / 4;
+  sc.perturbation_mach_power = 2;
   return sc;
 }
 
