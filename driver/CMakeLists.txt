@@ -4,6 +4,7 @@ find_package(fmt REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(ZLIB REQUIRED)  # crc32 and crc32_combine: the checkpoints' checksum
 
 # Every source under src/ but the command's main(): a new scene, solver or integrator is its file
 # and its registry line (docs/architecture.md), with nothing to list here.
@@ -18,7 +19,7 @@ target_include_directories(impsph_driver PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
 # sweeps): cmake/impsphSimd.cmake.
 impsph_add_simd_sources(impsph_driver src/integrators/imp_passes.cpp src/solvers/history_passes.cpp)
 target_link_libraries(impsph_driver PUBLIC impsph::kernels fmt::fmt nlohmann_json::nlohmann_json Eigen3::Eigen
-                                    CLI11::CLI11)
+                                    CLI11::CLI11 ZLIB::ZLIB)
 if(IMPSPH_MPI)
   target_link_libraries(impsph_driver PUBLIC impsph::mpi)
   target_compile_definitions(impsph_driver PUBLIC IMPSPH_HAVE_MPI=1)

@@ -14,6 +14,7 @@
 #include <gtest/gtest.h>
 
 #include <sys/stat.h>
+#include <zlib.h>
 
 #include "app/assembly.hpp"
 #include "app/cli.hpp"
@@ -174,31 +175,36 @@ TEST(Checkpoint, TruncatedCorruptOrForeignFilesAreRejected) {
   }
 }
 
-std::uint64_t fnv1a(const std::string& s) {
-  std::uint64_t h = 1469598103934665603ull;
-  for (unsigned char c : s) {
-    h ^= c;
-    h *= 1099511628211ull;
-  }
-  return h;
+// A version-5 checkpoint's checksums recomputed (the header's, of its first 48 bytes and the
+// head, and the trailer's, of everything before it), as a bug or a hand-made file would have them.
+std::string resealed(std::string b) {
+  std::uint64_t head = 0;
+  std::memcpy(&head, b.data() + 40, 8);
+  head = std::min<std::uint64_t>(head, b.size() - 68);
+  const auto* p = reinterpret_cast<const Bytef*>(b.data());
+  const std::uint32_t h = std::uint32_t(crc32_z(crc32_z(0, p, 48), p + 64, std::size_t(head)));
+  std::memcpy(b.data() + 48, &h, 4);
+  const std::uint32_t all = std::uint32_t(crc32_z(0, p, b.size() - 4));
+  std::memcpy(b.data() + b.size() - 4, &all, 4);
+  return b;
 }
 
-// Hostile content behind a valid checksum (as a bug or a hand-made file would give): mutations
-// of the payload with the checksum recomputed. Parsing and restoring must end in a clean
-// std::invalid_argument, or in a run that ends normally (0) or as diverged (3), never a crash.
+// Hostile content behind valid checksums (as a bug or a hand-made file would give): mutations
+// of the header, head and particles with the checksums recomputed. Parsing and restoring must
+// end in a clean std::invalid_argument, or in a run that ends normally (0) or as diverged (3),
+// never a crash.
 TEST(Checkpoint, HostileContentWithValidChecksumIsHandled) {
   const std::string& good = valid_checkpoint();
+  ASSERT_EQ(resealed(good), good);
   const fs::path dir = checkpointed_run();  // the mutant sits beside the run's tables
   std::mt19937 gen(7);
-  std::uniform_int_distribution<std::size_t> where(32, good.size() - 9);
+  std::uniform_int_distribution<std::size_t> where(12, good.size() - 5);
   int clean_errors = 0, runs = 0;
   for (int k = 0; k < 60; ++k) {
-    std::string b = good.substr(0, good.size() - 8);
+    std::string b = good;
     for (int flips = 0; flips < 1 + k % 3; ++flips) b[where(gen)] = char(gen());
-    const std::uint64_t h = fnv1a(b);
-    b.append(reinterpret_cast<const char*>(&h), 8);
     const fs::path f = dir / "mutant.impsph";
-    std::ofstream(f, std::ios::binary) << b;
+    std::ofstream(f, std::ios::binary) << resealed(b);
     std::string log;
     const int rc = impsph("run --restart " + f.string() + " --steps 3 --quiet --overwrite --out " + (dir / "out").string(), &log);
     ASSERT_TRUE(rc == 0 || rc == 2 || rc == 3) << "exit " << rc << ": " << log;

@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <stdexcept>
 
 #include <fmt/format.h>
@@ -92,7 +93,7 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
 //
 // Distributed (under mpirun): every rank runs the same steps on its particles; the files, the
 // lock, the summary and the messages are rank 0's (the other ranks' tables are muted), the VTK
-// snapshots have a piece per rank, a checkpoint gathers every rank's particles. A stop request
+// snapshots have a piece per rank, every rank writes its own particles into the checkpoint. A stop request
 // on any rank stops all at the same iteration; a failure of one rank's files is raised on all.
 //
 // Status in summary.json: "running" from before the first step, then the run's end: "ok" (it did
@@ -401,17 +402,20 @@ class Simulation final : public RunObserver<Real, Dim>, public Persistent {
     vtk_.flush(sync);
   }
 
-  // Distributed: every rank's particles go to rank 0 (RunState), which writes the file.
+  // Every rank writes its own particles into the one file (CheckpointWriter::write: MPI-IO when
+  // distributed). Each part that can fail on some ranks is agreed before the next collective.
   void write_checkpoint() {
     const long step = run_.loop->clock.step;
+    collectively(comm(), [&] { flush_files(true); });  // the checkpoint records the tables' lengths
+    std::optional<CheckpointWriter> w;
     collectively(comm(), [&] {
-      flush_files(true);  // the checkpoint records the tables' lengths: they are on disk first
-      CheckpointWriter w(sizeof(Real), Dim);
-      w.add_text("config", config_to_json(cfg_));
-      for (Persistent* p : parts()) p->save(w);
-      if (!comm().root()) return;
-      write_file_atomic(out_ / checkpoint_name(step), w.finish());
-      prune_checkpoints(out_, step, cfg_.output.keep_checkpoints);
+      w.emplace(sizeof(Real), Dim, comm());
+      w->add_text("config", config_to_json(cfg_));
+      for (Persistent* p : parts()) p->save(*w);
+    });
+    collectively(comm(), [&] { w->write(out_ / checkpoint_name(step)); });
+    collectively(comm(), [&] {
+      if (comm().root()) prune_checkpoints(out_, step, cfg_.output.keep_checkpoints);
     });
     last_checkpoint_ = step;
   }
@@ -647,7 +651,7 @@ int run_simulation(const RunConfig& config, const std::vector<std::string>& give
 
 int restart_simulation(const std::string& checkpoint, const RunConfig& overrides,
                        const std::vector<std::string>& given) {
-  const CheckpointReader ck = CheckpointReader::from_file(checkpoint);
+  const CheckpointReader ck = CheckpointReader::from_file(checkpoint, world());
   RunConfig cfg;
   try {
     cfg = config_from_json(ck.blob("config"));

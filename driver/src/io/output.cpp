@@ -59,10 +59,9 @@ int open_output_file(const fs::path& path, int flags, const char* verb = "write"
   return fd;
 }
 
-}  // namespace
-
-void write_file_atomic(const fs::path& path, const std::string& content, bool sync) {
-  const fs::path tmp = path.string() + fmt::format(".tmp{}", ::getpid());
+// The temporary that is renamed to path (NAME.tmpPID), created anew, open for writing.
+int create_temporary(const fs::path& path, fs::path& tmp) {
+  tmp = path.string() + fmt::format(".tmp{}", ::getpid());
   // The file itself is replaced by a rename, which never follows a link; one in its place is
   // still refused, as for the files written in place.
   struct stat st {};
@@ -72,13 +71,34 @@ void write_file_atomic(const fs::path& path, const std::string& content, bool sy
   // O_EXCL | O_NOFOLLOW create it anew or fail.
   ::unlink(tmp.c_str());
   const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0644);
-  std::FILE* f = fd >= 0 ? ::fdopen(fd, "wb") : nullptr;
+  if (fd < 0) throw std::runtime_error(fmt::format("cannot write {}: {}", tmp.string(), std::strerror(errno)));
+  return fd;
+}
+
+}  // namespace
+
+fs::path create_temporary(const fs::path& path) {
+  fs::path tmp;
+  ::close(create_temporary(path, tmp));
+  return tmp;
+}
+
+void rename_into_place(const fs::path& tmp, const fs::path& path) {
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+    const int e = errno;
+    std::remove(tmp.c_str());
+    throw std::runtime_error(fmt::format("cannot replace {}: {}", path.string(), std::strerror(e)));
+  }
+}
+
+void write_file_atomic(const fs::path& path, const std::string& content, bool sync) {
+  fs::path tmp;
+  const int fd = create_temporary(path, tmp);
+  std::FILE* f = ::fdopen(fd, "wb");
   if (!f) {
     const int e = errno;
-    if (fd >= 0) {
-      ::close(fd);
-      std::remove(tmp.c_str());
-    }
+    ::close(fd);
+    std::remove(tmp.c_str());
     throw std::runtime_error(fmt::format("cannot write {}: {}", tmp.string(), std::strerror(e)));
   }
   const bool wrote = std::fwrite(content.data(), 1, content.size(), f) == content.size();
@@ -91,11 +111,7 @@ void write_file_atomic(const fs::path& path, const std::string& content, bool sy
     throw std::runtime_error(fmt::format("cannot write {}: {}", path.string(),
                                          std::strerror(!wrote ? write_errno : flush_errno)));
   }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    const int e = errno;
-    std::remove(tmp.c_str());
-    throw std::runtime_error(fmt::format("cannot replace {}: {}", path.string(), std::strerror(e)));
-  }
+  rename_into_place(tmp, path);
 }
 
 void prepare_output_dir(const fs::path& dir) {

@@ -19,6 +19,10 @@ namespace impsph {
 // reason, std::invalid_argument when path is a symbolic link or not a regular file. The files
 // of the output directory, here and in AppendedFile, are opened without following links.
 void write_file_atomic(const std::filesystem::path& path, const std::string& content, bool sync = true);
+// Its two halves, for a file written otherwise (a checkpoint, by all ranks): the empty temporary
+// (NAME.tmpPID, created anew; path checked as above), and its rename to path.
+std::filesystem::path create_temporary(const std::filesystem::path& path);
+void rename_into_place(const std::filesystem::path& tmp, const std::filesystem::path& path);
 
 // Creates the directory if needed and checks that it is writable; throws std::runtime_error.
 void prepare_output_dir(const std::filesystem::path& dir);

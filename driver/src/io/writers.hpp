@@ -9,8 +9,8 @@
 //
 // Distributed: the files are rank 0's (the other ranks' tables are muted), except the snapshots,
 // one vtk/particles_NNNNNN.pvtp per step with a piece vtk/particles_NNNNNN_rK.vtp per rank.
-// A checkpoint holds the carried fields of all ranks, gathered on rank 0 (rank by rank, each in
-// its order), with the ranks' counts and the partition: a restart on as many ranks continues
+// A checkpoint holds the carried fields of all ranks, each rank writing its own (rank by rank,
+// each in its order), with the ranks' counts and the partition: a restart on as many ranks continues
 // with the same particles on the same ranks in the same order (byte for byte), on another
 // number of ranks from an even split (the first sort migrates them).
 //
@@ -373,21 +373,28 @@ class RunState final : public Persistent {
     const auto cc = loop_.control.state_counts();
     w.add_array("control.reals", cr.data(), cr.size());
     w.add_array("control.counts", cc.data(), cc.size());
-    if (P.comm().distributed()) {
-      save_distributed(w);
-      return;
-    }
-    const std::uint64_t n = P.size();
-    w.add_array("n", &n, 1);
-    w.add_array("id", P.ids().data(), P.size());
+    // Each rank its own particles (the writer puts them in rank order).
+    const std::size_t n = P.size();
+    w.add_particles("id", P.ids().data(), n);
     for (const auto& f : P.fields())
-      if (f.keep == Keep::carried) w.add_array("field." + f.name, f.values.data(), f.values.size());
+      if (f.keep == Keep::carried) w.add_particles("field." + f.name, f.values.data(), n);
+    const Communicator& comm = P.comm();
+    if (!comm.distributed()) return;
+    // The ranks' counts and the partition, for a restart on as many ranks.
+    std::vector<double> each(std::size_t(comm.size()), 0.0);
+    each[std::size_t(comm.rank())] = double(n);
+    comm.sum(each.data(), each.size());
+    const std::vector<std::uint64_t> ranks(each.begin(), each.end());
+    w.add_array("decomposition.counts", ranks.data(), ranks.size());
+    const std::vector<double> part = P.distribution() ? P.distribution()->partition_state() : std::vector<double>{};
+    w.add_array("decomposition.partition", part.data(), part.size());
   }
 
+  // Each rank reads its share of the particles only (and checks them with the others).
   void restore(const CheckpointReader& r) override {
     Particles<Real, Dim>& P = loop_.particles();
     if (r.real_bytes() != sizeof(Real) || r.dim() != std::uint32_t(Dim)) r.fail("precision or dimension mismatch");
-    const auto n = r.array<std::uint64_t>("n", 1)[0];
+    const std::uint64_t n = r.particles();
     const std::size_t scene_count = std::size_t(P.comm().sum((long long)P.size()));
     if (n != scene_count) r.fail("holds " + std::to_string(n) + " particles, the scene has " + std::to_string(scene_count));
     const auto ledger = r.array<double>("ledger", 7);
@@ -410,12 +417,6 @@ class RunState final : public Persistent {
     const auto cr = r.array<double>("control.reals", 3);
     const auto cc = r.array<long>("control.counts", 5);
     loop_.control.set_state({cr[0], cr[1], cr[2]}, {cc[0], cc[1], cc[2], cc[3], cc[4]});
-    const auto id = r.array<std::uint32_t>("id", n);
-    std::vector<bool> seen(n, false);
-    for (std::size_t i = 0; i < n; ++i) {
-      if (id[i] >= n || seen[id[i]]) r.fail("particle ids are not a permutation");
-      seen[id[i]] = true;
-    }
     // This rank's share: all of them on one rank; distributed, the checkpointed run's own shares
     // on as many ranks as it had (and its partition), else an even split.
     std::size_t first = 0, count = n;
@@ -436,12 +437,11 @@ class RunState final : public Persistent {
                                    : std::vector<double>{});
       }
     }
-    std::copy(id.begin() + long(first), id.begin() + long(first + count), P.ids().begin());
-    for (auto& f : P.fields()) {
-      if (f.keep != Keep::carried) continue;
-      const auto v = r.array<Real>("field." + f.name, n);
-      std::copy(v.begin() + long(first), v.begin() + long(first + count), f.values.begin());
-    }
+    r.read_particles("id", first, count, P.ids().data());
+    for (auto& f : P.fields())
+      if (f.keep == Keep::carried) r.read_particles("field." + f.name, first, count, f.values.data());
+    r.verify();
+    if (!ids_are_a_permutation(comm, P.ids().data(), count, n)) r.fail("particle ids are not a permutation");
     const auto& C = P;
     try {
       check_physical<Real, Dim>(C[P.x()], C[P.u()], C[P.rho()], P.size(), "the saved state", comm);
@@ -452,52 +452,27 @@ class RunState final : public Persistent {
   }
 
  private:
-  // Every rank's ids and carried fields on rank 0, rank by rank; with the ranks' counts and the
-  // partition.
-  void save_distributed(CheckpointWriter& w) const {
-    const Particles<Real, Dim>& P = loop_.particles();
-    const Communicator& comm = P.comm();
-    std::string mine;
-    const auto put = [&mine](const void* p, std::size_t bytes) { mine.append(static_cast<const char*>(p), bytes); };
-    const std::uint64_t n = P.size();
-    put(&n, sizeof n);
-    put(P.ids().data(), n * sizeof(std::uint32_t));
-    for (const auto& f : P.fields())
-      if (f.keep == Keep::carried) put(f.values.data(), n * sizeof(Real));
-    const std::vector<std::string> parts = comm.gather(mine);
-    if (!comm.root()) return;
-    std::vector<std::uint64_t> counts;
-    std::uint64_t total = 0;
-    for (const auto& part : parts) {
-      std::uint64_t c = 0;
-      std::memcpy(&c, part.data(), sizeof c);
-      counts.push_back(c);
-      total += c;
-    }
-    // A part holds n, the ids (4 bytes each), then the carried fields in order: block b of every
-    // part, rank by rank. Block 0 is the ids, block 1 + f the f-th carried field.
-    const auto column = [&](std::size_t block, std::size_t bytes_each) {
-      std::string col;
-      col.reserve(total * bytes_each);
-      for (std::size_t k = 0; k < parts.size(); ++k) {
-        const std::size_t c = counts[k];
-        const std::size_t at =
-            sizeof(std::uint64_t) + (block == 0 ? 0 : c * sizeof(std::uint32_t) + (block - 1) * c * sizeof(Real));
-        col.append(parts[k].data() + at, c * bytes_each);
+  // Whether the ids of all ranks (count here, n in all) are 0 .. n-1, each once: all below n, and
+  // or-ed over the ranks every one present, in blocks, so that no rank holds a bitmap of all n.
+  static bool ids_are_a_permutation(const Communicator& comm, const std::uint32_t* id, std::size_t count,
+                                    std::uint64_t n) {
+    if (comm.any(std::any_of(id, id + count, [n](std::uint32_t v) { return v >= n; }))) return false;
+    std::vector<std::uint32_t> sorted(id, id + count);
+    std::sort(sorted.begin(), sorted.end());
+    constexpr std::uint64_t block = std::uint64_t(1) << 26;  // ids a round: 8 MiB of bits
+    std::vector<std::uint64_t> bits;
+    std::size_t k = 0;
+    for (std::uint64_t lo = 0; lo < n; lo += block) {
+      const std::uint64_t hi = std::min(n, lo + block);
+      bits.assign(std::size_t((hi - lo + 63) / 64), 0);
+      for (; k < sorted.size() && sorted[k] < hi; ++k) bits[(sorted[k] - lo) / 64] |= std::uint64_t(1) << ((sorted[k] - lo) % 64);
+      comm.bit_or(bits.data(), bits.size());
+      for (std::size_t w = 0; w < bits.size(); ++w) {
+        const std::uint64_t in_word = std::min<std::uint64_t>(64, hi - lo - 64 * w);
+        if (bits[w] != (in_word == 64 ? ~std::uint64_t(0) : (std::uint64_t(1) << in_word) - 1)) return false;
       }
-      return col;
-    };
-    w.add_array("n", &total, 1);
-    w.add("id", column(0, sizeof(std::uint32_t)).data(), total * sizeof(std::uint32_t));
-    std::size_t field = 0;
-    for (const auto& f : P.fields()) {
-      if (f.keep != Keep::carried) continue;
-      const std::string col = column(1 + field++, sizeof(Real));
-      w.add("field." + f.name, col.data(), col.size());
     }
-    w.add_array("decomposition.counts", counts.data(), counts.size());
-    const std::vector<double> part = P.distribution() ? P.distribution()->partition_state() : std::vector<double>{};
-    w.add_array("decomposition.partition", part.data(), part.size());
+    return true;
   }
 
   // The first particle of every rank's share, and the end: [share[r], share[r + 1]).

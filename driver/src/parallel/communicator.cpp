@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <stdexcept>
 
 #ifdef IMPSPH_HAVE_MPI
 #include <mpi.h>
@@ -78,7 +79,34 @@ class MpiCommunicator final : public Communicator {
     recv_large(s.data(), s.size(), 0);
     return s;
   }
+  void broadcast(std::string& s) const override {
+    long long len = (long long)s.size();
+    MPI_Bcast(&len, 1, MPI_LONG_LONG, 0, comm_);
+    s.resize(std::size_t(len));
+    for (std::size_t at = 0; at < s.size(); at += piece)
+      MPI_Bcast(s.data() + at, int(std::min(piece, s.size() - at)), MPI_CHAR, 0, comm_);
+  }
+  void bit_or(std::uint64_t* v, std::size_t k) const override {
+    constexpr std::size_t words = piece / 8;
+    for (std::size_t at = 0; at < k; at += words)
+      MPI_Allreduce(MPI_IN_PLACE, v + at, int(std::min(words, k - at)), MPI_UINT64_T, MPI_BOR, comm_);
+  }
+  std::unique_ptr<SharedFile> open_shared(const std::string& path, bool write) const override;
   MPI_Comm comm() const { return comm_; }
+  // A local error (rc of an MPI call, what failed) raised on every rank, with the lowest failing
+  // rank's message.
+  void agree_on(int rc, const std::string& what) const {
+    Failure f;
+    if (rc != MPI_SUCCESS) {
+      char text[MPI_MAX_ERROR_STRING];
+      int len = 0;
+      MPI_Error_string(rc, text, &len);
+      f = {1, what + " (" + std::string(text, std::size_t(len)) + ")"};
+    }
+    const Failure all = agree(f);
+    if (all) throw std::runtime_error(all.message);
+  }
+  static constexpr std::size_t piece = std::size_t(1) << 30;  // messages below 2^31 bytes
 
  private:
   template <class Real>
@@ -87,7 +115,6 @@ class MpiCommunicator final : public Communicator {
     return {double(r.count), double(r.value), double(r.max)};
   }
   static constexpr int tag_len = 7401, tag_data = 7402;
-  static constexpr std::size_t piece = std::size_t(1) << 30;  // messages below 2^31 bytes
   void send_large(const char* p, std::size_t n, int to) const {
     for (std::size_t at = 0; at < n; at += piece)
       MPI_Send(p + at, int(std::min(piece, n - at)), MPI_CHAR, to, tag_data, comm_);
@@ -99,6 +126,63 @@ class MpiCommunicator final : public Communicator {
   MPI_Comm comm_;
   int rank_, size_;
 };
+
+// MPI-IO: every rank its own ranges of one file, in collective calls of at most `piece` bytes a
+// rank (MPI counts are ints): every rank makes as many calls as the rank with the most bytes.
+class MpiFile final : public SharedFile {
+ public:
+  MpiFile(const MpiCommunicator& c, const std::string& path, bool write) : comm_(c), path_(path) {
+    const int rc = MPI_File_open(c.comm(), path.c_str(), write ? MPI_MODE_WRONLY : MPI_MODE_RDONLY, MPI_INFO_NULL, &fh_);
+    if (rc != MPI_SUCCESS) fh_ = MPI_FILE_NULL;
+    try {
+      c.agree_on(rc, path + ": cannot open");
+    } catch (...) {  // another rank's failure: the destructor will not run
+      if (fh_ != MPI_FILE_NULL) MPI_File_close(&fh_);
+      throw;
+    }
+  }
+  ~MpiFile() override {
+    if (fh_ != MPI_FILE_NULL) MPI_File_close(&fh_);
+  }
+  void write_at_all(std::uint64_t at, const void* data, std::size_t bytes) override {
+    transfer(at, const_cast<void*>(data), bytes, true);
+  }
+  void read_at_all(std::uint64_t at, void* data, std::size_t bytes) override { transfer(at, data, bytes, false); }
+  void sync() override { comm_.agree_on(MPI_File_sync(fh_), path_ + ": cannot sync"); }
+
+ private:
+  void transfer(std::uint64_t at, void* data, std::size_t bytes, bool write) {
+    constexpr std::size_t piece = MpiCommunicator::piece;
+    long long mine = (long long)((bytes + piece - 1) / piece), rounds = 0;
+    MPI_Allreduce(&mine, &rounds, 1, MPI_LONG_LONG, MPI_MAX, comm_.comm());
+    int rc = MPI_SUCCESS;
+    bool short_read = false;
+    for (long long k = 0; k < rounds; ++k) {
+      const std::size_t off = std::size_t(k) * piece;
+      const int n = off < bytes ? int(std::min(piece, bytes - off)) : 0;
+      char* p = n > 0 ? static_cast<char*>(data) + off : static_cast<char*>(data);
+      MPI_Status st;
+      const int e = write ? MPI_File_write_at_all(fh_, MPI_Offset(at + off), p, n, MPI_BYTE, &st)
+                          : MPI_File_read_at_all(fh_, MPI_Offset(at + off), p, n, MPI_BYTE, &st);
+      if (e != MPI_SUCCESS) {
+        if (rc == MPI_SUCCESS) rc = e;
+        continue;
+      }
+      int done = 0;
+      MPI_Get_count(&st, MPI_BYTE, &done);
+      if (done != n) short_read = true;
+    }
+    if (short_read && rc == MPI_SUCCESS) rc = MPI_ERR_TRUNCATE;
+    comm_.agree_on(rc, path_ + (write ? ": cannot write" : short_read ? ": truncated while it was read" : ": cannot read"));
+  }
+  const MpiCommunicator& comm_;
+  std::string path_;
+  MPI_File fh_ = MPI_FILE_NULL;
+};
+
+std::unique_ptr<SharedFile> MpiCommunicator::open_shared(const std::string& path, bool write) const {
+  return std::make_unique<MpiFile>(*this, path, write);
+}
 
 bool mpi_started = false;
 MpiCommunicator* mpi_world = nullptr;

@@ -14,11 +14,13 @@
 #include <cmath>
 #include <cstddef>
 #include <limits>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "impsph/reduce.hpp"
 #include "parallel/selection.hpp"
+#include "parallel/shared_file.hpp"
 
 namespace impsph {
 
@@ -53,6 +55,14 @@ class Communicator {
   virtual std::vector<std::string> gather(const std::string& mine) const { return {mine}; }
   // Rank 0's bytes, split: part r goes to rank r (parts has size() entries on rank 0).
   virtual std::string scatter(const std::vector<std::string>& parts) const { return parts.empty() ? "" : parts[0]; }
+  // Rank 0's bytes on every rank.
+  virtual void broadcast(std::string& /*s*/) const {}
+  // v[0..k) or-ed bit by bit over the ranks, on every rank.
+  virtual void bit_or(std::uint64_t* /*v*/, std::size_t /*k*/) const {}
+  // The file at path, for all ranks together (shared_file.hpp): read, or written (it exists).
+  virtual std::unique_ptr<SharedFile> open_shared(const std::string& path, bool write) const {
+    return open_local_file(path, write);
+  }
 
  private:
   template <class Real>
