@@ -13,6 +13,7 @@
 
 #include <gtest/gtest.h>
 
+#include <sys/resource.h>
 #include <sys/stat.h>
 #include <zlib.h>
 
@@ -217,6 +218,98 @@ TEST(Checkpoint, HostileContentWithValidChecksumIsHandled) {
   }
   EXPECT_GT(clean_errors, 0);  // most mutations hit structure or the configuration text
   EXPECT_GT(runs, 0);          // and some are restored and run
+}
+
+// A checkpoint of format version 4, written by impsph d156d01 (tests/fixtures/
+// make_checkpoint_v4.sh), restarts in this version and continues the uninterrupted run's tables
+// byte for byte. Its configuration holds the options of that version only: an option added since
+// that is not marked later_addition() (options/options.hpp) is missing from it, and this test
+// fails ("run configuration: '...' is missing"), as every older checkpoint would.
+TEST(FixtureCheckpoint, Version4RestartsBitForBit) {
+  const fs::path fixture = fs::path(IMPSPH_FIXTURE_DIR) / "checkpoint_v4";
+  const fs::path src = scratch("fixture_v4"), out = scratch("fixture_v4_out");
+  fs::copy(fixture, src);  // a restart reads the tables beside the checkpoint: not in the source tree
+  std::string log;
+  ASSERT_EQ(impsph("run --restart " + (src / "checkpoint_000003.impsph").string() + " --quiet --out " + out.string(), &log), 0)
+      << log;
+  for (const char* table : {"energy.csv", "solver.csv", "residuals.csv"})
+    EXPECT_EQ(slurp(out / table), slurp(fixture / table)) << table;
+  fs::remove_all(src);
+  fs::remove_all(out);
+}
+
+// A version-5 checkpoint's header checksum recomputed (of its first 48 bytes and the head).
+void reseal_header(std::string& b) {
+  std::uint64_t head = 0;
+  std::memcpy(&head, b.data() + 40, 8);
+  const auto* p = reinterpret_cast<const Bytef*>(b.data());
+  const std::uint32_t h = std::uint32_t(crc32_z(crc32_z(0, p, 48), p + 64, std::size_t(head)));
+  std::memcpy(b.data() + 48, &h, 4);
+}
+
+// Bounded reads: sparse files of 3 GiB whose header announces just that payload are refused
+// before the payload is read: at once, and with the restart's peak memory far below the file's
+// size (before: read whole, 3.1 GB resident, 20-30 s, then "checksum mismatch"). Cases: the
+// version-4 fixture's header patched (its blob headers do not reach the end), a version-5
+// header announcing 4e7 particles (its directory disagrees), and one whose directory agrees too
+// (the scene, of 64 particles, disagrees).
+TEST(Checkpoint, HugeSparseFilesAreRefusedBeforeTheyAreRead) {
+  const fs::path d = scratch("sparse");
+  fs::create_directories(d);
+  const std::uint64_t size = std::uint64_t(3) << 30;
+  const auto sparse = [&](const std::string& name, const std::string& head, std::uint64_t bytes) {
+    const fs::path f = d / name;
+    std::ofstream(f, std::ios::binary) << head;
+    fs::resize_file(f, bytes);
+    return f;
+  };
+  std::vector<std::pair<fs::path, const char*>> cases;
+  {
+    std::string v4 = slurp(fs::path(IMPSPH_FIXTURE_DIR) / "checkpoint_v4" / "checkpoint_000003.impsph");
+    const std::uint64_t payload = size - 40;
+    std::memcpy(v4.data() + 24, &payload, 8);
+    cases.push_back({sparse("v4.impsph", v4, size), "malformed blob"});
+  }
+  std::string v5 = valid_checkpoint();
+  std::uint64_t head = 0, particles = 0;
+  std::memcpy(&head, v5.data() + 40, 8);
+  std::memcpy(&particles, v5.data() + 32, 8);
+  const std::uint64_t bytes_each = (v5.size() - 68 - head) / particles;
+  const std::uint64_t huge = (size - 68 - head) / bytes_each;
+  v5.resize(std::size_t(64 + head));
+  const std::uint64_t payload = head + huge * bytes_each;
+  std::memcpy(v5.data() + 24, &payload, 8);
+  std::memcpy(v5.data() + 32, &huge, 8);
+  reseal_header(v5);
+  cases.push_back({sparse("v5.impsph", v5, 68 + payload), "particles of"});
+  // The directory's per-particle lengths made to agree with the header.
+  std::uint32_t blobs = 0;
+  std::memcpy(&blobs, v5.data() + 20, 4);
+  for (std::size_t at = 64, k = 0; k < blobs; ++k) {
+    std::uint32_t name_len = 0, each = 0;
+    std::memcpy(&name_len, v5.data() + at, 4);
+    std::memcpy(&each, v5.data() + at + 4 + name_len, 4);
+    const std::uint64_t length = huge * each;
+    if (each) std::memcpy(v5.data() + at + 8 + name_len, &length, 8);
+    at += 16 + name_len;
+  }
+  reseal_header(v5);
+  cases.push_back({sparse("v5_directory.impsph", v5, 68 + payload), "the scene has 64"});
+  for (const auto& [file, words] : cases) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const impsph::test::Result r =
+        impsph::test::run_impsph("run --restart " + file.string() + " --quiet --out " + (d / "out").string(), "timeout 60 ");
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    EXPECT_EQ(r.code, 2) << file << ": " << r.output;
+    EXPECT_NE(r.output.find(words), std::string::npos) << file << ": " << r.output;
+    EXPECT_LT(s, 5.0) << file;
+  }
+  // The largest resident size of any process this test binary has waited for (the restarts
+  // above and every smaller run of other tests): far below the 3 GiB a whole read takes.
+  struct rusage ru {};
+  ::getrusage(RUSAGE_CHILDREN, &ru);
+  EXPECT_LT(double(ru.ru_maxrss) * 1024, 0.5 * double(size));
+  fs::remove_all(d);
 }
 
 // Random and hostile command lines: the parser always returns (never throws, never crashes);

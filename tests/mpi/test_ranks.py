@@ -13,6 +13,7 @@ amplified beyond a few hundred ulps over a few steps: 1e-12 relative in double, 
 """
 import json
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -137,6 +138,22 @@ class Ranks(unittest.TestCase):
             if r == 2:  # the same rank count: byte for byte
                 self.assertEqual((whole / "energy.csv").read_bytes(), (out / "energy.csv").read_bytes())
                 self.assertEqual((whole / "solver.csv").read_bytes(), (out / "solver.csv").read_bytes())
+
+    def test_version4_fixture(self):
+        # A version-4 checkpoint of two ranks (tests/fixtures/make_checkpoint_v4.sh), read by
+        # every rank's slice: on two ranks the tables continue byte for byte, on 1 and 3 within
+        # rounding.
+        fixture = Path(__file__).resolve().parent.parent / "fixtures" / "checkpoint_v4_np2"
+        for r in (1, 2, 3):
+            src = self.root / f"v4_src_np{r}"
+            shutil.copytree(fixture, src)
+            out = self.root / f"v4_cont_np{r}"
+            res = mpirun(r, ["run", "--restart", str(src / "checkpoint_000003.impsph"), "--quiet", "--out", str(out)])
+            self.assertEqual(res.returncode, 0, f"restart on np {r}: {res.stderr}")
+            self.assert_close(fixture / "energy.csv", out / "energy.csv", 1e-12, f"continued on np {r}")
+            if r == 2:
+                for t in ("energy.csv", "solver.csv", "residuals.csv"):
+                    self.assertEqual((fixture / t).read_bytes(), (out / t).read_bytes(), t)
 
     def test_bad_input_one_message_exit_2(self):
         for r in (2, 3):
