@@ -2,11 +2,16 @@
 // summary.json on every exit path, signals, a second run on the same directory, an old run's
 // files, a full disk, temporaries of a killed run, checkpoints kept, tables continued.
 #include <signal.h>
+#include <sys/mount.h>
 #include <sys/stat.h>
 
+#include <algorithm>
+#include <cerrno>
 #include <chrono>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -46,6 +51,68 @@ std::vector<std::string> checkpoints(const fs::path& dir) {
   return out;
 }
 
+// The temporaries (NAME.tmpPID) left in dir and dir/vtk.
+std::vector<std::string> temporaries(const fs::path& dir) {
+  std::vector<std::string> out;
+  for (const fs::path& d : {dir, dir / "vtk"}) {
+    if (!fs::is_directory(d)) continue;
+    for (const auto& e : fs::directory_iterator(d)) {
+      const std::string n = e.path().filename().string();
+      const auto at = n.rfind(".tmp");
+      if (at != std::string::npos && at + 4 < n.size() && n.find_first_not_of("0123456789", at + 4) == std::string::npos)
+        out.push_back(n);
+    }
+  }
+  return out;
+}
+
+// Every table in dir holds whole rows: each line ends with a newline and has the header's
+// number of fields.
+void expect_whole_rows(const fs::path& dir) {
+  for (const char* name : {"energy.csv", "solver.csv", "residuals.csv", "error.csv"}) {
+    if (!fs::exists(dir / name)) continue;
+    const std::string t = slurp(dir / name);
+    if (t.empty()) continue;  // nothing written is no half row
+    EXPECT_EQ(t.back(), '\n') << name << " ends in mid-row";
+    std::istringstream in(t);
+    std::string header;
+    std::getline(in, header);
+    const auto fields = std::count(header.begin(), header.end(), ',');
+    std::size_t row = 0;
+    for (std::string line; std::getline(in, line); ++row)
+      ASSERT_EQ(std::count(line.begin(), line.end(), ','), fields) << name << " row " << row << ": " << line;
+  }
+}
+
+// A small file system of its own, to fill for real: a tmpfs of kib KiB mounted at a scratch
+// directory (as root); mounted() is false where that is not allowed.
+class SmallDisk {
+ public:
+  SmallDisk(const std::string& name, std::size_t kib) : dir_(scratch(name)) {
+    fs::create_directories(dir_);
+    const std::string size = "size=" + std::to_string(kib) + "k";
+    mounted_ = ::mount("tmpfs", dir_.c_str(), "tmpfs", 0, size.c_str()) == 0;
+    if (!mounted_) why_ = std::strerror(errno);
+  }
+  ~SmallDisk() {
+    if (mounted_) ::umount2(dir_.c_str(), MNT_DETACH);
+    fs::remove_all(dir_);
+  }
+  SmallDisk(const SmallDisk&) = delete;
+  SmallDisk& operator=(const SmallDisk&) = delete;
+  bool mounted() const { return mounted_; }
+  const std::string& why() const { return why_; }
+  const fs::path& dir() const { return dir_; }
+
+ private:
+  fs::path dir_;
+  bool mounted_ = false;
+  std::string why_;
+};
+
+#define SKIP_UNLESS_MOUNTED(disk) \
+  if (!(disk).mounted()) GTEST_SKIP() << "cannot mount a tmpfs here (" << (disk).why() << ")"
+
 // A step that never converges (tolerance 1e-150, near the smallest a double residual resolves;
 // up to 1e7 iterations): only a signal ends it.
 std::vector<std::string> endless(const fs::path& out) {
@@ -80,25 +147,28 @@ void interrupt_with(int sig, const char* name) {
       << j["message"];
   EXPECT_EQ(lines(out / "energy.csv"), 2u);  // header and step 0: nothing of the rolled-back step
   EXPECT_EQ(lines(out / "solver.csv"), 1u);
+  EXPECT_EQ(temporaries(out), std::vector<std::string>{});
+  EXPECT_FALSE(fs::exists(out / impsph::reserve_file_name));
   fs::remove_all(out);
   fs::remove(p.log);
 }
 
 // A run past a file size limit (env: the shell's ulimit, and whether SIGXFSZ is ignored): exit 1,
-// `message` in its output, status failed, and energy.csv ending on a whole row.
-void expect_failed_past_size_limit(const fs::path& out, const std::string& env, const std::string& message) {
+// `message` in its output, status failed, its tables on whole rows, no temporaries left.
+void expect_failed_past_size_limit(const fs::path& out, const std::string& env, const std::string& message,
+                                   const std::string& args = "normal-impact --nx 8 --cfl 0.5 --t-end 1000 --steps 2000") {
   fs::create_directories(out);
-  const Result r = impsph::test::run_impsph(
-      "run normal-impact --nx 8 --cfl 0.5 --t-end 1000 --steps 2000 --progress-interval 0 --quiet --out " + out.string(),
-      env);
+  const Result r = impsph::test::run_impsph("run " + args + " --progress-interval 0 --quiet --out " + out.string(), env);
   EXPECT_EQ(r.code, 1) << r.output;
   EXPECT_NE(r.output.find(message), std::string::npos) << r.output;
   const auto j = summary(out);
   EXPECT_EQ(j["status"], "failed");
   EXPECT_EQ(j["exit_code"], 1);
-  const std::string e = slurp(out / "energy.csv");
-  ASSERT_FALSE(e.empty());
-  EXPECT_EQ(e.back(), '\n');
+  EXPECT_NE(j["message"].get<std::string>().find(message), std::string::npos) << j["message"];
+  ASSERT_FALSE(slurp(out / "energy.csv").empty());
+  expect_whole_rows(out);
+  EXPECT_EQ(temporaries(out), std::vector<std::string>{});
+  EXPECT_FALSE(fs::exists(out / impsph::reserve_file_name));
   fs::remove_all(out);
 }
 
@@ -132,6 +202,10 @@ TEST(Signals, ResourceLimitsEndTheRunWithItsStatus) {
   EXPECT_NE(j["message"].get<std::string>().find("SIGXCPU"), std::string::npos) << j["message"];
   fs::remove_all(cpu);
   expect_failed_past_size_limit(scratch("xfsz"), "ulimit -f 64; ", "File too large");
+  // A checkpoint (a temporary renamed into place) larger than the limit: the write fails, the
+  // temporary goes with it (the signal's default action would leave it, half-written).
+  expect_failed_past_size_limit(scratch("xfsz_ck"), "ulimit -f 64; ", "checkpoint_000002.impsph: File too large",
+                                "normal-impact --nx 40 --steps 4 --checkpoint-every 2");
 }
 
 // An interrupted run with checkpoints saves its last completed step, and continuing from it
@@ -387,8 +461,8 @@ TEST(OutputDirectory, LinksInTheOutputDirectoryAreRefused) {
   reset();
   ASSERT_EQ(::mkfifo((out / ".impsph.lock").c_str(), 0644), 0);
   expect_refused("is not a regular file", out / ".impsph.lock");
-  // A run's files, even with --overwrite (which would otherwise remove them).
-  for (const char* name : {"energy.csv", "summary.json", "checkpoint_000001.impsph"}) {
+  // A run's files, even with --overwrite (which would otherwise remove them), and the reserve.
+  for (const char* name : {"energy.csv", "summary.json", "checkpoint_000001.impsph", impsph::reserve_file_name}) {
     reset();
     fs::create_symlink(victim, out / name);
     expect_refused("is a symbolic link", out / name);
@@ -451,6 +525,80 @@ TEST(OutputDirectory, StaleTemporariesAreRemoved) {
 // with exit 1 and status failed, not ok; the tables hold whole rows only.
 TEST(OutputDirectory, FailedWriteIsReportedFailed) {
   expect_failed_past_size_limit(scratch("full"), "ulimit -f 64; trap '' XFSZ; ", "cannot write");
+}
+
+// A full disk (a small tmpfs the run fills with its tables) ends the run "failed" with the
+// reason, even though summary.json itself can no longer be written as a new file: the final
+// summary goes into the space reserved for it when the run began. The tables end on whole rows,
+// and no temporary or reserve is left.
+TEST(FullDisk, EndsFailedWithTheReason) {
+  const SmallDisk disk("enospc", 256);
+  SKIP_UNLESS_MOUNTED(disk);
+  const fs::path out = disk.dir() / "run";
+  const Result r = impsph("run normal-impact --nx 8 --cfl 0.5 --t-end 1e5 --steps 100000 --log-residuals --threads 1 "
+                          "--progress-interval 0 --quiet --out " + out.string());
+  EXPECT_EQ(r.code, 1) << r.output;
+  EXPECT_NE(r.output.find("No space left on device"), std::string::npos) << r.output;
+  const auto j = summary(out);
+  EXPECT_EQ(j["status"], "failed");
+  EXPECT_EQ(j["exit_code"], 1);
+  EXPECT_NE(j["message"].get<std::string>().find("No space left on device"), std::string::npos) << j["message"];
+  EXPECT_GT(j["steps"].get<long>(), 10);  // it ran until the disk was full
+  expect_whole_rows(out);
+  EXPECT_EQ(temporaries(out), std::vector<std::string>{});
+  EXPECT_FALSE(fs::exists(out / impsph::reserve_file_name));
+}
+
+// A disk without room for the reserve: the run does not start (exit 1, saying why), and leaves
+// no summary that could look like a live run.
+TEST(FullDisk, NoRoomForTheReserveIsRefusedAtTheStart) {
+  const SmallDisk disk("enospc_start", 8);
+  SKIP_UNLESS_MOUNTED(disk);
+  const fs::path out = disk.dir() / "run";
+  const Result r = impsph("run normal-impact --nx 8 --steps 2 --threads 1 --quiet --out " + out.string());
+  EXPECT_EQ(r.code, 1) << r.output;
+  EXPECT_NE(r.output.find("cannot reserve 16 KiB for the final summary"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(out / "summary.json"));
+  EXPECT_FALSE(fs::exists(out / impsph::reserve_file_name));
+  EXPECT_EQ(temporaries(out), std::vector<std::string>{});
+}
+
+// The reserve itself: on a disk filled to the last block, a file written anew fails, and
+// replace() puts the content in the reserved blocks; content larger than the reserve is
+// written anew once the reserve is released.
+TEST(FullDisk, ReserveHoldsTheSpaceForItsFile) {
+  const SmallDisk disk("reserve", 64);
+  SKIP_UNLESS_MOUNTED(disk);
+  const fs::path d = disk.dir(), target = d / "summary.json";
+  const std::string content(3000, 'x');
+  {
+    impsph::SpaceReserve reserve(d, 16 * 1024);
+    impsph::write_file_atomic(target, "{}");
+    {
+      std::ofstream fill(d / "filler", std::ios::binary);
+      const std::string block(4096, 'f');
+      while (fill.write(block.data(), std::streamsize(block.size())) && fill.flush()) {
+      }
+    }
+    EXPECT_THROW(impsph::write_file_atomic(target, content), std::runtime_error);
+    reserve.replace(target, content);
+    EXPECT_EQ(slurp(target), content);
+    EXPECT_FALSE(fs::exists(d / impsph::reserve_file_name));
+  }
+  EXPECT_EQ(slurp(target), content);  // the destructor leaves a used reserve's file alone
+  fs::remove(d / "filler");
+  {
+    impsph::SpaceReserve small(d, 1024);
+    small.replace(target, content);
+    EXPECT_EQ(slurp(target), content);
+    EXPECT_FALSE(fs::exists(d / impsph::reserve_file_name));
+  }
+  {
+    const impsph::SpaceReserve unused(d, 1024);
+    EXPECT_TRUE(fs::exists(d / impsph::reserve_file_name));
+  }
+  EXPECT_FALSE(fs::exists(d / impsph::reserve_file_name));
+  EXPECT_EQ(temporaries(d), std::vector<std::string>{});
 }
 
 // The per-step output does not grow with the run: a checkpoint does not embed the tables (the

@@ -311,6 +311,7 @@ class Simulation final : public RunObserver<Real, Dim>, public Persistent {
     remove_stale_temporaries(out_);
     if (own_dir_) remove_files_after(out_, run_.loop->clock.step);
     if (vtk_.enabled()) prepare_output_dir(out_ / "vtk");
+    reserve_ = std::make_unique<SpaceReserve>(out_, summary_reserve_bytes);
   }
 
   void start_files() {
@@ -421,7 +422,10 @@ class Simulation final : public RunObserver<Real, Dim>, public Persistent {
   }
 
   void save_summary(bool sync = true) {
-    if (!comm().root()) return;
+    if (comm().root()) write_file_atomic(out_ / file_name(RunFile::summary), summary_json(), sync);
+  }
+
+  std::string summary_json() const {
     const RunLoop<Real, Dim>& loop = *run_.loop;
     const Ledger& l = loop.ledger;
     const RunStats& st = loop.stats;
@@ -469,8 +473,7 @@ class Simulation final : public RunObserver<Real, Dim>, public Persistent {
                         {"simd_arch", simd_arch()},
                         {"threads", omp_get_max_threads()},
                         {"ranks", comm().size()}};
-    write_file_atomic(out_ / file_name(RunFile::summary),
-                      j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) + "\n", sync);
+    return j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) + "\n";
   }
 
   // Sweeps plus the preconditioner's time counted in sweeps (its wall time over the mean wall time
@@ -514,14 +517,22 @@ class Simulation final : public RunObserver<Real, Dim>, public Persistent {
       }
     }
     judge_result();
+    if (!comm().root()) return;
     try {
       save_summary();
     } catch (const std::exception& e) {
-      if (message_ != e.what()) std::fprintf(stderr, "impsph: %s\n", e.what());  // else it is said below
+      // Most likely a full disk: the final status, saying so, goes into the space reserved for it.
       if (code_ == exit_code::ok || code_ == exit_code::suspect || code_ == exit_code::interrupted)
-        code_ = exit_code::failure;
+        fail(exit_code::failure, e.what());
+      else if (message_ != e.what())
+        message_ += std::string("; then: ") + e.what();
+      try {
+        reserve_->replace(out_ / file_name(RunFile::summary), summary_json());
+      } catch (const std::exception& again) {
+        std::fprintf(stderr, "impsph: %s\n", again.what());
+      }
     }
-    if (!comm().root()) return;
+    reserve_.reset();
     // Warnings are not progress: --quiet does not hide them.
     for (std::size_t k = warnings_shown_; k < warnings_.size(); ++k)
       std::fprintf(stderr, "impsph: warning: %s\n", warnings_[k].c_str());
@@ -585,6 +596,7 @@ class Simulation final : public RunObserver<Real, Dim>, public Persistent {
   fs::path out_, source_dir_;
   bool restarted_ = false, own_dir_ = false;
   std::unique_ptr<DirectoryLock> lock_;
+  std::unique_ptr<SpaceReserve> reserve_;  // rank 0's; released before the lock
   EnergyTable<Real, Dim> energy_;
   SolverTable<Real, Dim> solver_;
   ResidualLog<Real, Dim> residuals_;

@@ -59,6 +59,26 @@ int open_output_file(const fs::path& path, int flags, const char* verb = "write"
   return fd;
 }
 
+// Writes all of s at offset at (pwrite, retried after a partial write or EINTR); false with
+// errno set on failure.
+bool write_all(int fd, const std::string& s, std::uint64_t at) {
+  std::size_t done = 0;
+  while (done < s.size()) {
+    const ssize_t w = ::pwrite(fd, s.data() + done, s.size() - done, off_t(at + done));
+    if (w < 0 && errno == EINTR) continue;
+    if (w <= 0) return false;
+    done += std::size_t(w);
+  }
+  return true;
+}
+
+struct Fd {
+  int fd = -1;
+  ~Fd() {
+    if (fd >= 0) ::close(fd);
+  }
+};
+
 // The temporary that is renamed to path (NAME.tmpPID), created anew, open for writing.
 int create_temporary(const fs::path& path, fs::path& tmp) {
   tmp = path.string() + fmt::format(".tmp{}", ::getpid());
@@ -93,24 +113,24 @@ void rename_into_place(const fs::path& tmp, const fs::path& path) {
 
 void write_file_atomic(const fs::path& path, const std::string& content, bool sync) {
   fs::path tmp;
-  const int fd = create_temporary(path, tmp);
-  std::FILE* f = ::fdopen(fd, "wb");
-  if (!f) {
-    const int e = errno;
-    ::close(fd);
-    std::remove(tmp.c_str());
-    throw std::runtime_error(fmt::format("cannot write {}: {}", tmp.string(), std::strerror(e)));
-  }
-  const bool wrote = std::fwrite(content.data(), 1, content.size(), f) == content.size();
-  const int write_errno = errno;
-  const bool flushed = std::fflush(f) == 0 && (!sync || ::fsync(::fileno(f)) == 0);
-  const int flush_errno = errno;
-  const bool closed = std::fclose(f) == 0;
-  if (!wrote || !flushed || !closed) {
-    std::remove(tmp.c_str());
-    throw std::runtime_error(fmt::format("cannot write {}: {}", path.string(),
-                                         std::strerror(!wrote ? write_errno : flush_errno)));
-  }
+  Fd f;
+  f.fd = create_temporary(path, tmp);
+  // Whatever ends this function before the rename (a full disk, a file size limit, an
+  // exception) takes the temporary with it.
+  struct Unlink {
+    const fs::path& p;
+    bool armed = true;
+    ~Unlink() {
+      if (armed) ::unlink(p.c_str());
+    }
+  } guard{tmp};
+  const bool ok = write_all(f.fd, content, 0) && (!sync || ::fsync(f.fd) == 0);
+  const int e = errno;
+  const int fd = f.fd;
+  f.fd = -1;
+  if (::close(fd) != 0 || !ok)
+    throw std::runtime_error(fmt::format("cannot write {}: {}", path.string(), std::strerror(ok ? errno : e)));
+  guard.armed = false;
   rename_into_place(tmp, path);
 }
 
@@ -150,6 +170,45 @@ DirectoryLock::DirectoryLock(const fs::path& dir) {
 
 DirectoryLock::~DirectoryLock() {
   if (fd_ >= 0) ::close(fd_);  // releases the lock
+}
+
+SpaceReserve::SpaceReserve(const fs::path& dir, std::size_t bytes) : path_(dir / reserve_file_name), bytes_(bytes) {
+  Fd f;
+  f.fd = open_output_file(path_, O_WRONLY | O_CREAT | O_TRUNC, "create");
+  held_ = true;
+  if (!write_all(f.fd, std::string(bytes, '\0'), 0) || ::fsync(f.fd) != 0) {
+    const int e = errno;
+    ::unlink(path_.c_str());
+    held_ = false;
+    throw std::runtime_error(fmt::format("cannot reserve {} KiB for the final summary in {}: {}", bytes / 1024,
+                                         path_.string(), std::strerror(e)));
+  }
+}
+
+SpaceReserve::~SpaceReserve() {
+  if (held_) ::unlink(path_.c_str());
+}
+
+void SpaceReserve::replace(const fs::path& target, const std::string& content) {
+  if (!held_) throw std::logic_error("SpaceReserve::replace after it was used");
+  std::string in_place = "larger than the reserve";
+  if (content.size() <= bytes_) {
+    Fd f;
+    f.fd = open_output_file(path_, O_WRONLY);
+    if (write_all(f.fd, content, 0) && ::ftruncate(f.fd, off_t(content.size())) == 0 && ::fsync(f.fd) == 0 &&
+        std::rename(path_.c_str(), target.c_str()) == 0) {
+      held_ = false;
+      return;
+    }
+    in_place = std::strerror(errno);
+  }
+  ::unlink(path_.c_str());
+  held_ = false;
+  try {
+    write_file_atomic(target, content);
+  } catch (const std::runtime_error& e) {
+    throw std::runtime_error(fmt::format("{} (in the reserved space: {})", e.what(), in_place));
+  }
 }
 
 namespace {
@@ -268,28 +327,6 @@ std::uint64_t fnv1a(const char* data, std::size_t n, std::uint64_t h) {
   }
   return h;
 }
-
-namespace {
-
-struct Fd {
-  int fd = -1;
-  ~Fd() {
-    if (fd >= 0) ::close(fd);
-  }
-};
-
-bool write_all(int fd, const std::string& s, std::uint64_t at) {
-  std::size_t done = 0;
-  while (done < s.size()) {
-    const ssize_t w = ::pwrite(fd, s.data() + done, s.size() - done, off_t(at + done));
-    if (w < 0 && errno == EINTR) continue;
-    if (w <= 0) return false;
-    done += std::size_t(w);
-  }
-  return true;
-}
-
-}  // namespace
 
 AppendedFile::AppendedFile(std::string header, std::string footer)
     : header_(std::move(header)), footer_(std::move(footer)) {

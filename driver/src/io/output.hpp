@@ -49,6 +49,30 @@ class DirectoryLock {
 };
 inline constexpr const char* lock_file_name = ".impsph.lock";
 
+// Space held for the run's last summary.json, so that a full disk still ends the run with its
+// final status: DIR/.impsph.reserve, `bytes` zeros written (blocks of its own, not a sparse
+// file or a promise) when the run claims the directory. replace() writes content over those
+// blocks and renames the file onto target, which needs no new space on a file system that
+// overwrites in place (ext4, xfs, tmpfs); where that still fails (copy-on-write file systems),
+// the reserve is released and content written as a new file into the space it freed. The
+// destructor removes the file when it was not used.
+class SpaceReserve {
+ public:
+  SpaceReserve(const std::filesystem::path& dir, std::size_t bytes);  // throws std::runtime_error
+  ~SpaceReserve();
+  SpaceReserve(const SpaceReserve&) = delete;
+  SpaceReserve& operator=(const SpaceReserve&) = delete;
+  // Throws std::runtime_error naming both failures when neither way works.
+  void replace(const std::filesystem::path& target, const std::string& content);
+
+ private:
+  std::filesystem::path path_;
+  std::size_t bytes_ = 0;
+  bool held_ = false;
+};
+inline constexpr const char* reserve_file_name = ".impsph.reserve";
+inline constexpr std::size_t summary_reserve_bytes = 16 * 1024;  // a final summary is 3-4 KiB
+
 // The files a run writes in its directory besides its checkpoints and vtk/ snapshots. This is
 // the one list of them: every writer takes its file's name from here (a Table is made with a
 // RunFile, not a free name), and run_files() lists these names, so --overwrite removes every
