@@ -39,7 +39,8 @@ if(IMPSPH_MPI AND TARGET impsph)
                newton_adaptive rebalance_every_step restart_on_other_rank_counts version4_fixture
                bad_input_one_message_exit_2
                preconditioner_refused_distributed
-               error_of_one_rank_ends_all divergence_exit_3_everywhere parallel_vtk info_reports_mpi)
+               error_of_one_rank_ends_all divergence_exit_3_everywhere sigint_interrupts_every_rank parallel_vtk
+               info_reports_mpi)
     add_test(NAME Mpi.${case} COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_ranks.py Ranks.test_${case})
     set_tests_properties(Mpi.${case} PROPERTIES TIMEOUT 300
                          ENVIRONMENT "IMPSPH=$<TARGET_FILE:impsph>;MPIEXEC=${MPIEXEC_EXECUTABLE}")

@@ -14,9 +14,11 @@ amplified beyond a few hundred ulps over a few steps: 1e-12 relative in double, 
 import json
 import os
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
+import time
 import unittest
 from pathlib import Path
 
@@ -194,6 +196,36 @@ class Ranks(unittest.TestCase):
             self.assertEqual(res.stderr.count("impsph:"), 1, res.stderr)
             self.assertIn("diverged at step", res.stderr)
             self.assertEqual(json.loads((out / "summary.json").read_text())["status"], "diverged")
+
+    def test_sigint_interrupts_every_rank(self):
+        # Ctrl-C to mpirun reaches the ranks (as SIGTERM, from Open MPI): the run ends
+        # "interrupted" with exit code 130 in summary.json, but mpirun itself returns 1, as the
+        # README says.
+        for r in (2, 3):
+            out = self.root / f"sigint_np{r}"
+            cmd = [MPIEXEC, "--oversubscribe", "-np", str(r), IMPSPH, "run", "normal-impact", "--nx", "8", "--tol",
+                   "1e-300", "--max-iters", "10000000", "--dt-control", "fixed", "--quiet", "--out", str(out)]
+            p = subprocess.Popen(cmd, env=ENV, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+                                 stderr=subprocess.PIPE, text=True)
+            try:
+                deadline = time.monotonic() + 60
+                summary = out / "summary.json"
+                while not (summary.exists() and '"running"' in summary.read_text()):
+                    self.assertLess(time.monotonic(), deadline, "the run did not start")
+                    time.sleep(0.05)
+                time.sleep(0.3)  # inside step 1's fixed-point loop
+                p.send_signal(signal.SIGINT)
+                _, err = p.communicate(timeout=30)
+            finally:
+                if p.poll() is None:
+                    p.kill()
+                    p.wait()
+            self.assertEqual(p.returncode, 1, err)
+            j = json.loads((out / "summary.json").read_text())
+            self.assertEqual(j["status"], "interrupted", err)
+            self.assertEqual(j["exit_code"], 130)
+            self.assertEqual(j["steps"], 0)  # step 1 rolled back
+            self.assertIn("interrupted by SIG", j["message"])
 
     def test_parallel_vtk(self):
         out = self.run_ok(3, ["normal-impact", "--nx", "12", "--cfl", "1", "--steps", "2", "--vtk-every", "1",
