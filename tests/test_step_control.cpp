@@ -109,6 +109,23 @@ TEST(StepControl, BelowTheSmallestStepTheRunStops) {
   fs::remove_all(d);
 }
 
+// A step longer than the whole run is cut to land on --t-end, adaptive or fixed: the run tries
+// it instead of finding "nothing to run" (an end tolerance of 1e-9 of a step of 1e16 h / c0 is
+// more than the whole run).
+TEST(StepControl, StepLongerThanTheRunLandsOnTheEnd) {
+  for (const char* rule : {"adaptive", "fixed"}) {
+    const fs::path d = scratch(std::string("huge_cfl_") + rule);
+    const Result r = impsph::test::run_impsph("run normal-impact --nx 8 --cfl 1e16 --steps 2 --dt-control " +
+                                              std::string(rule) + " --quiet --out " + d.string());
+    EXPECT_EQ(r.output.find("nothing to run"), std::string::npos) << rule << ": " << r.output;
+    const auto j = nlohmann::json::parse(slurp(d / "summary.json"));
+    // Taken, or tried (adaptive: it may fail even cut to what --dt-min allows, and say so).
+    EXPECT_GE(j["steps"].get<long>() + j["rejected_steps"].get<long>(), 1) << rule;
+    EXPECT_LE(j["t_c0"].get<double>(), 3.0 * (1 + 1e-12)) << rule;  // never past --t-end (3)
+    fs::remove_all(d);
+  }
+}
+
 // The defaults never fail: with nothing but the scene, the CFL and the rule, every run of the
 // normal impact (2D nx 20, through t c0 = 3) exits 0 with every step converged, from CFL 0.25 to
 // 20, both rules, both --positions. (The full grid, nx 20 and 100 and 3D nx 16, is

@@ -93,7 +93,9 @@ struct Assembly {
   bool adaptive() const { return config.run.dt_control == DtControl::adaptive; }
   bool finished() const {
     if (!adaptive()) return loop->clock.step >= total_steps();
-    return t_end - loop->clock.t <= 1e-9 * dt || (config.run.max_steps > 0 && loop->clock.step >= config.run.max_steps);
+    // Within rounding of t_end: of the step, or of t_end itself when one step would pass it.
+    return t_end - loop->clock.t <= 1e-9 * std::min(dt, t_end) ||
+           (config.run.max_steps > 0 && loop->clock.step >= config.run.max_steps);
   }
   // The largest dt the next step may take: the requested one, or what is left to t_end.
   double next_dt() const {
