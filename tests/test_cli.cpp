@@ -252,6 +252,22 @@ TEST(Cli, DefaultsOfOtherSchemesAreNotRefused) {
   fs::remove_all(out);
 }
 
+// A diverged fixed point says its residual in a few digits (std::to_string gave six decimals
+// after every digit of the integer part: hundreds of digits near 1e300).
+TEST(Cli, DivergedResidualIsShort) {
+  const fs::path out = scratch("diverged_residual");
+  const Result r = impsph("run normal-impact --nx 8 --eos tait --gamma 100 --cfl 2 --solver relax --alpha 0 "
+                          "--dt-control fixed --steps 1 --threads 1 --quiet --out " + out.string());
+  EXPECT_EQ(r.code, 3) << r.output;
+  const std::string key = "diverged (largest residual ";
+  const auto at = r.output.find(key);
+  ASSERT_NE(at, std::string::npos) << r.output;
+  const std::string value = r.output.substr(at + key.size(), r.output.find(')', at) - at - key.size());
+  EXPECT_LE(value.size(), 9u) << value;  // %.3g: "1.61e+08"
+  EXPECT_GT(std::stod(value), 1e6) << value;  // finite, and past the divergence threshold
+  fs::remove_all(out);
+}
+
 // Output that cannot be written to stdout is a failure, not exit 0.
 TEST(Cli, InfoToAFullDeviceFails) {
   for (const char* args : {"info", "--version", "--help"}) {
