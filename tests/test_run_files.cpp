@@ -153,9 +153,10 @@ void interrupt_with(int sig, const char* name) {
   fs::remove(p.log);
 }
 
-// A run past a file size limit (env: the shell's ulimit, and whether SIGXFSZ is ignored): exit 1,
-// `message` in its output, status failed, its tables on whole rows, no temporaries left.
-void expect_failed_past_size_limit(const fs::path& out, const std::string& env, const std::string& message,
+// A run whose writes fail (env: e.g. the shell's ulimit, and whether SIGXFSZ is ignored): exit 1,
+// `message` in its output and its final status "failed", its tables on whole rows, no
+// temporaries or reserve left.
+void expect_failed_write(const fs::path& out, const std::string& env, const std::string& message,
                                    const std::string& args = "normal-impact --nx 8 --cfl 0.5 --t-end 1000 --steps 2000") {
   fs::create_directories(out);
   const Result r = impsph::test::run_impsph("run " + args + " --progress-interval 0 --quiet --out " + out.string(), env);
@@ -201,10 +202,10 @@ TEST(Signals, ResourceLimitsEndTheRunWithItsStatus) {
   EXPECT_EQ(j["exit_code"], 130);
   EXPECT_NE(j["message"].get<std::string>().find("SIGXCPU"), std::string::npos) << j["message"];
   fs::remove_all(cpu);
-  expect_failed_past_size_limit(scratch("xfsz"), "ulimit -f 64; ", "File too large");
+  expect_failed_write(scratch("xfsz"), "ulimit -f 64; ", "File too large");
   // A checkpoint (a temporary renamed into place) larger than the limit: the write fails, the
   // temporary goes with it (the signal's default action would leave it, half-written).
-  expect_failed_past_size_limit(scratch("xfsz_ck"), "ulimit -f 64; ", "checkpoint_000002.impsph: File too large",
+  expect_failed_write(scratch("xfsz_ck"), "ulimit -f 64; ", "checkpoint_000002.impsph: File too large",
                                 "normal-impact --nx 40 --steps 4 --checkpoint-every 2");
 }
 
@@ -524,7 +525,7 @@ TEST(OutputDirectory, StaleTemporariesAreRemoved) {
 // A write that fails in mid-run (here: a file size limit, as a full disk would) ends the run
 // with exit 1 and status failed, not ok; the tables hold whole rows only.
 TEST(OutputDirectory, FailedWriteIsReportedFailed) {
-  expect_failed_past_size_limit(scratch("full"), "ulimit -f 64; trap '' XFSZ; ", "cannot write");
+  expect_failed_write(scratch("full"), "ulimit -f 64; trap '' XFSZ; ", "cannot write");
 }
 
 // A full disk (a small tmpfs the run fills with its tables) ends the run "failed" with the
@@ -534,19 +535,8 @@ TEST(OutputDirectory, FailedWriteIsReportedFailed) {
 TEST(FullDisk, EndsFailedWithTheReason) {
   const SmallDisk disk("enospc", 256);
   SKIP_UNLESS_MOUNTED(disk);
-  const fs::path out = disk.dir() / "run";
-  const Result r = impsph("run normal-impact --nx 8 --cfl 0.5 --t-end 1e5 --steps 100000 --log-residuals --threads 1 "
-                          "--progress-interval 0 --quiet --out " + out.string());
-  EXPECT_EQ(r.code, 1) << r.output;
-  EXPECT_NE(r.output.find("No space left on device"), std::string::npos) << r.output;
-  const auto j = summary(out);
-  EXPECT_EQ(j["status"], "failed");
-  EXPECT_EQ(j["exit_code"], 1);
-  EXPECT_NE(j["message"].get<std::string>().find("No space left on device"), std::string::npos) << j["message"];
-  EXPECT_GT(j["steps"].get<long>(), 10);  // it ran until the disk was full
-  expect_whole_rows(out);
-  EXPECT_EQ(temporaries(out), std::vector<std::string>{});
-  EXPECT_FALSE(fs::exists(out / impsph::reserve_file_name));
+  expect_failed_write(disk.dir() / "run", "", "No space left on device",
+                      "normal-impact --nx 8 --cfl 0.5 --t-end 1e5 --steps 100000 --log-residuals --threads 1");
 }
 
 // A disk without room for the reserve: the run does not start (exit 1, saying why), and leaves
