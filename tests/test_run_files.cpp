@@ -205,7 +205,7 @@ TEST(Signals, ResourceLimitsEndTheRunWithItsStatus) {
   expect_failed_write(scratch("xfsz"), "ulimit -f 64; ", "File too large");
   // A checkpoint (a temporary renamed into place) larger than the limit: the write fails, the
   // temporary goes with it (the signal's default action would leave it, half-written).
-  expect_failed_write(scratch("xfsz_ck"), "ulimit -f 64; ", "checkpoint_000002.impsph: File too large",
+  expect_failed_write(scratch("xfsz_ck"), "ulimit -f 64; ", "checkpoint_000002.impsph: cannot write (File too large)",
                                 "normal-impact --nx 40 --steps 4 --checkpoint-every 2");
 }
 

@@ -204,7 +204,7 @@ class Ranks(unittest.TestCase):
         for r in (2, 3):
             out = self.root / f"sigint_np{r}"
             cmd = [MPIEXEC, "--oversubscribe", "-np", str(r), IMPSPH, "run", "normal-impact", "--nx", "8", "--tol",
-                   "1e-300", "--max-iters", "10000000", "--dt-control", "fixed", "--quiet", "--out", str(out)]
+                   "1e-150", "--max-iters", "10000000", "--dt-control", "fixed", "--quiet", "--out", str(out)]
             p = subprocess.Popen(cmd, env=ENV, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
                                  stderr=subprocess.PIPE, text=True)
             try:

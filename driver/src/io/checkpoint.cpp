@@ -138,7 +138,7 @@ void CheckpointWriter::write(const std::filesystem::path& path) const {
   c.broadcast(tmp);
   try {
     {
-      const std::unique_ptr<SharedFile> f = c.open_shared(tmp, true);
+      const std::unique_ptr<SharedFile> f = c.open_shared(tmp, true, path.string());
       f->write_at_all(0, prefix.data(), prefix.size());
       std::uint64_t at = head_end;
       std::string crcs;  // this rank's CRC-32 and length of its slice of each per-particle blob

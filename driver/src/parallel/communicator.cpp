@@ -91,7 +91,7 @@ class MpiCommunicator final : public Communicator {
     for (std::size_t at = 0; at < k; at += words)
       MPI_Allreduce(MPI_IN_PLACE, v + at, int(std::min(words, k - at)), MPI_UINT64_T, MPI_BOR, comm_);
   }
-  std::unique_ptr<SharedFile> open_shared(const std::string& path, bool write) const override;
+  std::unique_ptr<SharedFile> open_shared(const std::string& path, bool write, const std::string& name = "") const override;
   MPI_Comm comm() const { return comm_; }
   // A local error (rc of an MPI call, what failed) raised on every rank, with the lowest failing
   // rank's message.
@@ -131,11 +131,12 @@ class MpiCommunicator final : public Communicator {
 // rank (MPI counts are ints): every rank makes as many calls as the rank with the most bytes.
 class MpiFile final : public SharedFile {
  public:
-  MpiFile(const MpiCommunicator& c, const std::string& path, bool write) : comm_(c), path_(path) {
+  MpiFile(const MpiCommunicator& c, const std::string& path, bool write, const std::string& name)
+      : comm_(c), path_(name.empty() ? path : name) {
     const int rc = MPI_File_open(c.comm(), path.c_str(), write ? MPI_MODE_WRONLY : MPI_MODE_RDONLY, MPI_INFO_NULL, &fh_);
     if (rc != MPI_SUCCESS) fh_ = MPI_FILE_NULL;
     try {
-      c.agree_on(rc, path + ": cannot open");
+      c.agree_on(rc, path_ + ": cannot open");
     } catch (...) {  // another rank's failure: the destructor will not run
       if (fh_ != MPI_FILE_NULL) MPI_File_close(&fh_);
       throw;
@@ -180,8 +181,9 @@ class MpiFile final : public SharedFile {
   MPI_File fh_ = MPI_FILE_NULL;
 };
 
-std::unique_ptr<SharedFile> MpiCommunicator::open_shared(const std::string& path, bool write) const {
-  return std::make_unique<MpiFile>(*this, path, write);
+std::unique_ptr<SharedFile> MpiCommunicator::open_shared(const std::string& path, bool write,
+                                                         const std::string& name) const {
+  return std::make_unique<MpiFile>(*this, path, write, name);
 }
 
 bool mpi_started = false;

@@ -60,8 +60,10 @@ class Communicator {
   // v[0..k) or-ed bit by bit over the ranks, on every rank.
   virtual void bit_or(std::uint64_t* /*v*/, std::size_t /*k*/) const {}
   // The file at path, for all ranks together (shared_file.hpp): read, or written (it exists).
-  virtual std::unique_ptr<SharedFile> open_shared(const std::string& path, bool write) const {
-    return open_local_file(path, write);
+  // Messages name it as name (a temporary by the file it becomes), or as path.
+  virtual std::unique_ptr<SharedFile> open_shared(const std::string& path, bool write,
+                                                  const std::string& name = "") const {
+    return open_local_file(path, write, name);
   }
 
  private:

@@ -13,7 +13,7 @@ namespace {
 
 class LocalFile final : public SharedFile {
  public:
-  LocalFile(const std::string& path, bool write) : path_(path) {
+  LocalFile(const std::string& path, bool write, const std::string& name) : path_(name.empty() ? path : name) {
     fd_ = ::open(path.c_str(), (write ? O_WRONLY : O_RDONLY) | O_NOFOLLOW | O_CLOEXEC);
     if (fd_ < 0) fail("cannot open");
   }
@@ -65,8 +65,8 @@ class MemoryFile final : public SharedFile {
 
 }  // namespace
 
-std::unique_ptr<SharedFile> open_local_file(const std::string& path, bool write) {
-  return std::make_unique<LocalFile>(path, write);
+std::unique_ptr<SharedFile> open_local_file(const std::string& path, bool write, const std::string& name) {
+  return std::make_unique<LocalFile>(path, write, name);
 }
 
 std::unique_ptr<SharedFile> memory_file(std::string bytes) { return std::make_unique<MemoryFile>(std::move(bytes)); }

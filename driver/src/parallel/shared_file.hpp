@@ -23,7 +23,8 @@ class SharedFile {
 };
 
 // The file at path for one process: read, or written (it exists: a link is not followed).
-std::unique_ptr<SharedFile> open_local_file(const std::string& path, bool write);
+// Messages name the file as name, or (empty) as path.
+std::unique_ptr<SharedFile> open_local_file(const std::string& path, bool write, const std::string& name = "");
 // Bytes in memory, read as a file (the checkpoint reader's tests).
 std::unique_ptr<SharedFile> memory_file(std::string bytes);
 
