@@ -126,8 +126,11 @@ struct AcousticSchur<Real, Dim>::Impl {
     std::vector<std::size_t> seg_begin, seg_end;  // entries of the segment
   };
 
-  RowSegments segments(const Groups& groups) const {
-    RowSegments r;
+  // The set-up runs every step: its buffers (r, key) keep their memory from one to the next.
+  RowSegments line_segments, aggregate_segments;
+  std::vector<std::uint64_t> column_key;
+
+  void segments(const Groups& groups, RowSegments& r) {
     r.row_start.resize(n + 1);
     r.row_start[0] = 0;
     for (std::size_t l = 0; l < n; ++l) r.row_start[l + 1] = r.row_start[l] + 1 + (start[l + 1] - start[l]);
@@ -135,32 +138,27 @@ struct AcousticSchur<Real, Dim>::Impl {
     r.group.resize(ne);
     r.rank.resize(ne);
     r.value.resize(ne);
+    // (group, rank) as one key, unique per particle: a row sorts its own (key, entry) pairs.
+    column_key.resize(n);
+    for (std::size_t i = 0; i < n; ++i)
+      column_key[i] = (std::uint64_t(groups.group_of[i]) << 32) | std::uint64_t(groups.pos[i]);
     const long long nn = (long long)n;
 #pragma omp parallel
     {
-      std::vector<std::size_t> order;
-      std::vector<std::uint32_t> cols;
-      std::vector<std::array<double, Dim>> vals;
+      std::vector<std::pair<std::uint64_t, std::uint32_t>> order;  // key, pair index (0: the diagonal)
 #pragma omp for schedule(static)
       for (long long l = 0; l < nn; ++l) {
-        const std::size_t ll = std::size_t(l);
-        cols.assign(1, std::uint32_t(l));
-        vals.assign(1, gd[ll]);
-        for (std::size_t p = start[ll]; p < start[ll + 1]; ++p) {
-          cols.push_back(nbr[p]);
-          vals.push_back(g[p]);
-        }
-        order.resize(cols.size());
-        std::iota(order.begin(), order.end(), std::size_t(0));
-        std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
-          const std::uint32_t ga = groups.group_of[cols[a]], gb = groups.group_of[cols[b]];
-          return ga != gb ? ga < gb : groups.pos[cols[a]] < groups.pos[cols[b]];
-        });
+        const std::size_t ll = std::size_t(l), first = start[ll], count = start[ll + 1] - first;
+        order.resize(count + 1);
+        order[0] = {column_key[ll], 0};
+        for (std::size_t p = 0; p < count; ++p) order[p + 1] = {column_key[nbr[first + p]], std::uint32_t(p + 1)};
+        std::sort(order.begin(), order.end(),
+                  [](const auto& a, const auto& b) { return a.first < b.first; });
         std::size_t e = r.row_start[ll];
-        for (const std::size_t q : order) {
-          r.group[e] = groups.group_of[cols[q]];
-          r.rank[e] = groups.pos[cols[q]];
-          r.value[e++] = vals[q];
+        for (const auto& [key, q] : order) {
+          r.group[e] = std::uint32_t(key >> 32);
+          r.rank[e] = std::uint32_t(key);
+          r.value[e++] = q == 0 ? gd[ll] : g[first + q - 1];
         }
       }
     }
@@ -185,7 +183,6 @@ struct AcousticSchur<Real, Dim>::Impl {
         r.seg_end[at] = f;
         e = f;
       }
-    return r;
   }
 
   double dot(const std::array<double, Dim>& a, const std::array<double, Dim>& b) const {
@@ -200,7 +197,8 @@ struct AcousticSchur<Real, Dim>::Impl {
     const Groups& L = lines[std::size_t(axis)];
     std::vector<BandCholesky>& B = blocks[std::size_t(axis)];
     B.assign(L.count(), BandCholesky{});
-    const RowSegments r = segments(L);
+    RowSegments& r = line_segments;
+    segments(L, r);
     const long long count = (long long)L.count();
     const double t2 = theta * theta;
     bool ok = true;
@@ -231,7 +229,8 @@ struct AcousticSchur<Real, Dim>::Impl {
   // K_c(a, b) = mass(a) delta_ab + theta^2 sum_l (V/rho)_l (G P)_la . (G P)_lb.
   void build_coarse() {
     const Groups& A = aggregates;
-    const RowSegments r = segments(A);
+    RowSegments& r = aggregate_segments;
+    segments(A, r);
     const std::size_t na = A.count();
     // (G P)_la of every segment.
     std::vector<std::array<double, Dim>> seg_sum(r.seg_row.size());
