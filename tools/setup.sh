@@ -3,7 +3,7 @@
 set -euo pipefail
 packages=(g++ cmake make libxsimd-dev libeigen3-dev libcli11-dev libfmt-dev nlohmann-json3-dev
           libgtest-dev libbenchmark-dev libbenchmark-tools python3-matplotlib python3-numpy python3-scipy valgrind
-          libopenmpi-dev openmpi-bin zlib1g-dev)
+          libopenmpi-dev openmpi-bin zlib1g-dev pybind11-dev python3-pybind11 python3-pytest python3-dev)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
