@@ -51,7 +51,7 @@ if(IMPSPH_BUILD_TESTS)
   else()
     set(py_env "OMP_WAIT_POLICY=PASSIVE")
   endif()
-  foreach(t kernels example install)
+  foreach(t kernels example install overhead)
     add_test(NAME Python.${t}
              COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/tests/test_${t}.py)
     set_tests_properties(Python.${t} PROPERTIES ENVIRONMENT "${py_env}" TIMEOUT 300)

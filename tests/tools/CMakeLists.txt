@@ -19,3 +19,6 @@ add_test(NAME Tools.PrecondNumbers COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOUR
 
 # The README's exit codes and statuses are the driver's.
 add_test(NAME Tools.ExitCodes COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_exit_codes.py)
+
+# The README's Python overhead numbers against docs/python_overhead.csv.
+add_test(NAME Tools.PythonOverhead COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_python_overhead.py)
