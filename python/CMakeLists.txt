@@ -55,5 +55,9 @@ if(IMPSPH_BUILD_TESTS)
     add_test(NAME Python.${t}
              COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/tests/test_${t}.py)
     set_tests_properties(Python.${t} PROPERTIES ENVIRONMENT "${py_env}" TIMEOUT 300)
+    if(NOT IMPSPH_PYTHON)
+      # Every test skipped: pytest collected none and exits 5, which ctest reports as skipped.
+      set_tests_properties(Python.${t} PROPERTIES SKIP_RETURN_CODE 5)
+    endif()
   endforeach()
 endif()
