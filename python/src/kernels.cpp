@@ -155,22 +155,8 @@ CellListOptions<Real, Dim> cell_list_options(double radius, double skin, int cel
 class PyCellList {
  public:
   PyCellList(double radius, int dim, const py::object& dtype, double skin, int cells_per_radius,
-             const py::object& boundary, const py::object& lo, const py::object& hi) {
-    const py::dtype dt = py::dtype::from_args(dtype);
-    if (dt.kind() != 'f' || (dt.itemsize() != 4 && dt.itemsize() != 8))
-      throw py::type_error("CellList: dtype must be float32 or float64, got " + text(dt));
-    if (dim != 2 && dim != 3) throw py::value_error("CellList: dim must be 2 or 3, got " + std::to_string(dim));
-    const auto make = [&](auto real, auto dimc) {
-      using Real = decltype(real);
-      constexpr int Dim = decltype(dimc)::value;
-      cells_.emplace<CellList<Real, Dim>>(
-          cell_list_options<Real, Dim>(radius, skin, cells_per_radius, boundary, lo, hi));
-    };
-    if (dt.itemsize() == 4)
-      dim == 2 ? make(float{}, std::integral_constant<int, 2>{}) : make(float{}, std::integral_constant<int, 3>{});
-    else
-      dim == 2 ? make(double{}, std::integral_constant<int, 2>{}) : make(double{}, std::integral_constant<int, 3>{});
-  }
+             const py::object& boundary, const py::object& lo, const py::object& hi)
+      : cells_(make(radius, dim, dtype, skin, cells_per_radius, boundary, lo, hi)) {}
 
   template <class F>
   decltype(auto) visit(F&& f) {
@@ -180,7 +166,24 @@ class PyCellList {
   std::shared_mutex& mutex() { return mutex_; }
 
  private:
-  AnyCellList cells_{std::in_place_type<CellList<double, 2>>, CellListOptions<double, 2>{1.0}};
+  static AnyCellList make(double radius, int dim, const py::object& dtype, double skin, int cells_per_radius,
+                          const py::object& boundary, const py::object& lo, const py::object& hi) {
+    const py::dtype dt = py::dtype::from_args(dtype);
+    if (dt.kind() != 'f' || (dt.itemsize() != 4 && dt.itemsize() != 8))
+      throw py::type_error("CellList: dtype must be float32 or float64, got " + text(dt));
+    if (dim != 2 && dim != 3) throw py::value_error("CellList: dim must be 2 or 3, got " + std::to_string(dim));
+    const auto one = [&](auto real, auto dimc) -> AnyCellList {
+      using Real = decltype(real);
+      constexpr int Dim = decltype(dimc)::value;
+      return CellList<Real, Dim>(cell_list_options<Real, Dim>(radius, skin, cells_per_radius, boundary, lo, hi));
+    };
+    using D2 = std::integral_constant<int, 2>;
+    using D3 = std::integral_constant<int, 3>;
+    if (dt.itemsize() == 4) return dim == 2 ? one(float{}, D2{}) : one(float{}, D3{});
+    return dim == 2 ? one(double{}, D2{}) : one(double{}, D3{});
+  }
+
+  AnyCellList cells_;
   std::shared_mutex mutex_;
 };
 
