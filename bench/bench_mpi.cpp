@@ -15,7 +15,7 @@
 #include <vector>
 
 #include "imp_run.hpp"
-#include "parallel/distribution.hpp"
+#include "particles/distribution.hpp"
 
 namespace impsph::bench {
 namespace {

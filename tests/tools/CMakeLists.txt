@@ -22,3 +22,6 @@ add_test(NAME Tools.ExitCodes COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DI
 
 # The README's Python overhead numbers against docs/python_overhead.csv.
 add_test(NAME Tools.PythonOverhead COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_python_overhead.py)
+
+# The driver's folders include only folders below them (the order in docs/architecture.md).
+add_test(NAME Tools.Layers COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_layers.py)

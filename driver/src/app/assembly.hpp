@@ -16,7 +16,7 @@
 
 #include "app/run_config.hpp"
 #include "parallel/collective.hpp"
-#include "parallel/distribution.hpp"
+#include "particles/distribution.hpp"
 #include "run/run_loop.hpp"
 
 namespace impsph {

@@ -41,13 +41,10 @@
 #include <string>
 #include <vector>
 
+#include "errors.hpp"
 #include "parallel/communicator.hpp"
 
 namespace impsph {
-
-struct CheckpointError : std::invalid_argument {
-  using std::invalid_argument::invalid_argument;
-};
 
 // 3: the tables are recorded by length and checksum (they are appended to their files).
 // 4: the step controller also keeps its growth wait (control.counts has five entries).

@@ -31,7 +31,7 @@
 #include "io/checkpoint.hpp"
 #include "io/output.hpp"
 #include "parallel/collective.hpp"
-#include "parallel/distribution.hpp"
+#include "particles/distribution.hpp"
 #include "run/run_loop.hpp"
 #include "scenes/scene.hpp"
 

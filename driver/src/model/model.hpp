@@ -20,18 +20,11 @@
 #include "impsph/wendland.hpp"
 #include "model/eos.hpp"
 #include "model/rates.hpp"
+#include "model/terms.hpp"
 #include "particles/neighbourhood.hpp"
 #include "particles/particles.hpp"
 
 namespace impsph {
-
-// The forces a scene needs; the model refuses a scene that needs more than it has.
-struct Terms {
-  bool pressure = true;
-  bool viscosity = false;
-  bool gravity = false;
-  bool boundaries = false;
-};
 
 // Everything a model is built from: the EOS's parameters (the scene's reference values and the
 // model's options), the smoothing length and the forces the scene needs.

@@ -9,10 +9,9 @@
 #include <stdexcept>
 #include <string>
 
+#include "errors.hpp"
 #include "impsph/cell_list.hpp"
-#include "io/checkpoint.hpp"
 #include "parallel/communicator.hpp"
-#include "particles/particles.hpp"
 
 namespace impsph {
 

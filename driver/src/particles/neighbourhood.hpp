@@ -21,7 +21,7 @@
 //
 // Distributed (the particles have a Distribution): whether to sort is decided by all ranks
 // together (any rank's particle beyond skin/2 sorts everywhere); a sort wraps the owned particles,
-// migrates them at the first sort of a step, rebuilds the halo (parallel/distribution.hpp) and
+// migrates them at the first sort of a step, rebuilds the halo (particles/distribution.hpp) and
 // sorts owned particles and ghosts, each among themselves, in one cell list. Every sweep first
 // refreshes the ghost values of the fields it reads. Errors of the cell list on any rank are
 // raised on all (parallel/collective.hpp).
@@ -39,7 +39,7 @@
 #include "impsph/cell_list.hpp"
 #include "impsph/operators.hpp"
 #include "parallel/collective.hpp"
-#include "parallel/distribution.hpp"
+#include "particles/distribution.hpp"
 #include "particles/settings.hpp"
 #include "particles/particles.hpp"
 

@@ -10,7 +10,7 @@
 // as positions (the state's x, a mid-point or stage copy) are the ones a periodic wrap shifts
 // together (Neighbourhood::prepare).
 //
-// Distributed runs (parallel/distribution.hpp): a rank holds its owned particles, [0, size()),
+// Distributed runs (particles/distribution.hpp): a rank holds its owned particles, [0, size()),
 // and while a halo exists ghosts after them, [size(), n_total()). Only the fields a sweep reads
 // have ghost entries (with_ghosts(): the neighbourhood marks and fills them); every other field
 // has exactly size() values, so a solver's arrays never move when the halo changes. A field with
@@ -27,22 +27,13 @@
 #include <vector>
 
 #include "impsph/aligned.hpp"
+#include "errors.hpp"
 #include "parallel/communicator.hpp"
 
 namespace impsph {
 
 template <class Real, int Dim>
 class Distribution;
-
-// An allocation that failed, named: what needed the memory and how much (a std::bad_alloc).
-class OutOfMemory : public std::bad_alloc {
- public:
-  explicit OutOfMemory(std::string what) : what_(std::move(what)) {}
-  const char* what() const noexcept override { return what_.c_str(); }
-
- private:
-  std::string what_;
-};
 
 struct FieldId {
   int index = -1;

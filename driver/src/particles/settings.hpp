@@ -22,7 +22,7 @@ struct NeighbourSettings {
   double skin = 0.25;  // in units of h
   int cells_per_radius = 1;
   Rebuild rebuild = Rebuild::automatic;
-  double rebalance_threshold = 0.1;  // distributed runs: see parallel/distribution.hpp
+  double rebalance_threshold = 0.1;  // distributed runs: see particles/distribution.hpp
   Domain domain;  // no row: set by the assembly
 };
 

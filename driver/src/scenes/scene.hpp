@@ -11,7 +11,8 @@
 #include <vector>
 
 #include "impsph/cell_list.hpp"
-#include "model/model.hpp"
+#include "model/terms.hpp"
+#include "particles/settings.hpp"  // the Domain
 #include "scenes/params.hpp"
 
 namespace impsph {

@@ -1,4 +1,4 @@
-#include "parallel/distribution.hpp"
+#include "particles/distribution.hpp"
 
 #include <chrono>
 #include <stdexcept>
