@@ -15,6 +15,7 @@ list(REMOVE_ITEM impsph_driver_sources ${CMAKE_CURRENT_SOURCE_DIR}/src/app/main.
 list(SORT impsph_driver_sources)
 add_library(impsph_driver STATIC ${impsph_driver_sources})
 target_include_directories(impsph_driver PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_compile_definitions(impsph_driver PUBLIC IMPSPH_VERSION="${PROJECT_VERSION}")  # the one version: project()
 # The IMP's residual pass and Anderson's history passes, once per SIMD arch (as the kernels'
 # sweeps): cmake/impsphSimd.cmake.
 impsph_add_simd_sources(impsph_driver src/integrators/imp_passes.cpp src/solvers/history_passes.cpp)

@@ -32,7 +32,7 @@ Command parse_command_line(int argc, const char* const* argv, std::ostream& out,
   Command cmd;
   CLI::App app{"impsph: energy-consistent implicit mid-point WCSPH"};
   app.require_subcommand(1);
-  app.set_version_flag("--version", "impsph 0.1.0");
+  app.set_version_flag("--version", "impsph " IMPSPH_VERSION);
 
   CLI::App* run = app.add_subcommand("run", "run a scene, or continue one from a checkpoint");
   auto* restart_opt = run->add_option("--restart", cmd.checkpoint, "continue the run saved in this checkpoint");

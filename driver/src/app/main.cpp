@@ -32,7 +32,7 @@ int run_command(int argc, char** argv) {
       case Command::Kind::done: return cmd.exit_code;
       case Command::Kind::info: {
         if (!comm.root()) return exit_code::ok;
-        std::printf("impsph 0.1.0\nsimd arch: %s (available:", simd_arch().c_str());
+        std::printf("impsph %s\nsimd arch: %s (available:", IMPSPH_VERSION, simd_arch().c_str());
         for (const auto& a : available_simd_archs()) std::printf(" %s", a.c_str());
         std::printf(")\n");
         const std::string mpi = mpi_library();
