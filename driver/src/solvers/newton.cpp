@@ -31,6 +31,63 @@ namespace impsph {
 
 namespace {
 
+// GMRES's least-squares problem of one cycle: the (m + 1) x m Hessenberg matrix H of the Arnoldi
+// relation, reduced to triangular form by Givens rotations as its columns come, and the rotated
+// right-hand side beta e1, whose last entry is the residual norm.
+struct Hessenberg {
+  Hessenberg(int m, double beta)
+      : m_(std::size_t(m)), h_((m_ + 1) * m_, 0.0), cs_(m_, 0.0), sn_(m_, 0.0), e_(m_ + 1, 0.0) {
+    e_[0] = beta;
+  }
+  double& at(int i, int j) { return h_[std::size_t(i) * m_ + std::size_t(j)]; }
+  // |beta e1 - H y| after j columns.
+  double residual(int j) const { return e_[std::size_t(j)]; }
+
+  // Column j: the earlier rotations, then the one that zeroes H(j + 1, j).
+  void rotate(int j) {
+    for (int i = 0; i < j; ++i) {
+      const double a = at(i, j), b = at(i + 1, j);
+      at(i, j) = cs_[std::size_t(i)] * a + sn_[std::size_t(i)] * b;
+      at(i + 1, j) = -sn_[std::size_t(i)] * a + cs_[std::size_t(i)] * b;
+    }
+    const double a = at(j, j), b = at(j + 1, j);
+    const double r = std::hypot(a, b);
+    cs_[std::size_t(j)] = r > 0 ? a / r : 1.0;
+    sn_[std::size_t(j)] = r > 0 ? b / r : 0.0;
+    at(j, j) = r;
+    at(j + 1, j) = 0;
+    e_[std::size_t(j) + 1] = -sn_[std::size_t(j)] * e_[std::size_t(j)];
+    e_[std::size_t(j)] = cs_[std::size_t(j)] * e_[std::size_t(j)];
+  }
+
+  // y from the triangular system of the first used columns.
+  std::vector<double> solve(int used) {
+    std::vector<double> y(std::size_t(used), 0.0);
+    for (int i = used - 1; i >= 0; --i) {
+      double s = e_[std::size_t(i)];
+      for (int k = i + 1; k < used; ++k) s -= at(i, k) * y[std::size_t(k)];
+      y[std::size_t(i)] = at(i, i) != 0 ? s / at(i, i) : 0.0;
+    }
+    return y;
+  }
+
+  // The residual's coefficients on the basis v_0..v_used: e rotated back.
+  std::vector<double> residual_in_basis(int used) const {
+    std::vector<double> coef(std::size_t(used) + 1, 0.0);
+    coef[std::size_t(used)] = e_[std::size_t(used)];
+    for (int i = used - 1; i >= 0; --i) {
+      const double c1 = coef[std::size_t(i)], c2 = coef[std::size_t(i) + 1];
+      coef[std::size_t(i)] = cs_[std::size_t(i)] * c1 - sn_[std::size_t(i)] * c2;
+      coef[std::size_t(i) + 1] = sn_[std::size_t(i)] * c1 + cs_[std::size_t(i)] * c2;
+    }
+    return coef;
+  }
+
+ private:
+  std::size_t m_;
+  std::vector<double> h_, cs_, sn_, e_;
+};
+
 template <class Real>
 class NewtonKrylov final : public FixedPointSolver<Real> {
  public:
@@ -258,122 +315,109 @@ class NewtonKrylov final : public FixedPointSolver<Real> {
     block_ops::add_combination(ptrs(v), bs, minus, n);
   }
 
+  // The weighted norm of z, the scale of the Jacobian's finite-difference probes.
+  double weighted_norm(const Fields& v, std::size_t n) const {
+    const std::vector<double>& w = problem_.weights;
+    const auto p = ptrs(v);
+    double s = 0;
+    for (int c = 0; c < k_; ++c) {
+      const std::vector<Real*> one{p[std::size_t(c)]};
+      s += w[std::size_t(c)] * w[std::size_t(c)] * summed(store_.comm(), block_ops::dots<Real>({one}, one, n))[0];
+    }
+    return std::sqrt(s);
+  }
+
+  // The first basis vector: -w F / |F|.
+  void first_basis_vector(double f0, std::size_t n) {
+    const std::vector<double>& w = problem_.weights;
+    const long long nn = (long long)n;
+    const auto v0 = ptrs(basis_[0]), z0 = ptrs(z0_), g0 = ptrs(g0_);
+    for (int c = 0; c < k_; ++c) {
+      const double wc = w[std::size_t(c)];
+      Real* vc = v0[std::size_t(c)];
+      const Real *zc = z0[std::size_t(c)], *gc = g0[std::size_t(c)];
+#pragma omp parallel for schedule(static)
+      for (long long i = 0; i < nn; ++i) vc[i] = Real(-wc * (double(gc[i]) - double(zc[i])) / f0);
+    }
+  }
+
+  // Arnoldi step j with classical Gram-Schmidt, twice (one fused pass of dot products each):
+  // basis_[j + 1] from J basis_[j] (or J P^-1 basis_[j]), column j of H; returns |v_j+1| before
+  // it is normalised.
+  double arnoldi_step(const Block<Real>& z, const Block<Real>& g, int j, double znorm, Hessenberg& H,
+                      std::size_t n) {
+    const Fields& next = basis_[std::size_t(j) + 1];
+    if (preconditioned()) precondition(basis_[std::size_t(j)], zbasis_[std::size_t(j)], n);
+    jacobian_times(z, g, preconditioned() ? zbasis_[std::size_t(j)] : basis_[std::size_t(j)], next, znorm);
+    ++counts_.krylov;
+    std::vector<std::vector<Real*>> prev;
+    for (int i = 0; i <= j; ++i) prev.push_back(ptrs(basis_[std::size_t(i)]));
+    for (int pass = 0; pass < 2; ++pass) {
+      const std::vector<double> h = summed(store_.comm(), block_ops::dots<Real>(prev, ptrs(next), n));
+      subtract(next, h, n);
+      for (int i = 0; i <= j; ++i) H.at(i, j) += h[std::size_t(i)];
+    }
+    const double hn = normalise(next, n);
+    H.at(j + 1, j) = hn;
+    return hn;
+  }
+
+  // delta += Z y (flexible: the preconditioned directions), or V y.
+  void add_to_step(const std::vector<double>& y, std::size_t n) {
+    const std::vector<Fields>& dirs = preconditioned() ? zbasis_ : basis_;
+    std::vector<std::vector<Real*>> bs;
+    for (std::size_t j = 0; j < y.size(); ++j) bs.push_back(ptrs(dirs[j]));
+    block_ops::add_combination(ptrs(step_), bs, y, n);
+  }
+
+  // Restart: the residual -F - J delta is sum_j coef_j v_j (Hessenberg::residual_in_basis), built
+  // as the new first basis vector from the Arnoldi relation (no extra evaluation) in v_m (free:
+  // its old value is among the terms only when used = m, and add_combination reads each element
+  // before writing it). Returns its norm.
+  double restart_basis(const std::vector<double>& coef, int used, std::size_t n) {
+    const Fields& scratch = basis_[std::size_t(m_)];
+    std::vector<std::vector<Real*>> bs;
+    for (int j = 0; j <= used; ++j) bs.push_back(ptrs(basis_[std::size_t(j)]));
+    std::vector<double> c2(coef.begin(), coef.end());
+    if (used == m_) {
+      c2[std::size_t(m_)] -= 1.0;  // scratch += sum c v - scratch: its own term enters once
+      block_ops::add_combination(ptrs(scratch), bs, c2, n);
+    } else {
+      for (Real* c : ptrs(scratch)) std::fill(c, c + n, Real(0));
+      block_ops::add_combination(ptrs(scratch), bs, c2, n);
+    }
+    for (int c = 0; c < k_; ++c) {
+      const Real* src = store_.data(scratch[std::size_t(c)]);
+      std::copy(src, src + n, store_.data(basis_[0][std::size_t(c)]));
+    }
+    return normalise(basis_[0], n);
+  }
+
   // Restarted GMRES(m) for J_F delta = -F in weighted variables, from delta = 0, to
   // |F + J_F delta| <= eta |F|. Leaves the unweighted delta in step_.
   void gmres(const Block<Real>& z, const Block<Real>& g, double f0, double eta, std::size_t n) {
-    const std::vector<double>& w = problem_.weights;
-    const long long nn = (long long)n;
-    const double znorm = [&] {
-      const auto zp = ptrs(z0_);
-      double s = 0;
-      for (int c = 0; c < k_; ++c) {
-        const std::vector<Real*> one{zp[std::size_t(c)]};
-        s += w[std::size_t(c)] * w[std::size_t(c)] * summed(store_.comm(), block_ops::dots<Real>({one}, one, n))[0];
-      }
-      return std::sqrt(s);
-    }();
-    // delta (weighted) accumulates in step_, starting at zero.
-    for (Real* c : ptrs(step_)) std::fill(c, c + n, Real(0));
-    // The first basis vector: -w F / |F|.
-    {
-      const auto v0 = ptrs(basis_[0]), z0 = ptrs(z0_), g0 = ptrs(g0_);
-      for (int c = 0; c < k_; ++c) {
-        const double wc = w[std::size_t(c)];
-        Real* vc = v0[std::size_t(c)];
-        const Real *zc = z0[std::size_t(c)], *gc = g0[std::size_t(c)];
-#pragma omp parallel for schedule(static)
-        for (long long i = 0; i < nn; ++i) vc[i] = Real(-wc * (double(gc[i]) - double(zc[i])) / f0);
-      }
-    }
+    const double znorm = weighted_norm(z0_, n);
+    for (Real* c : ptrs(step_)) std::fill(c, c + n, Real(0));  // delta (weighted) accumulates here
+    first_basis_vector(f0, n);
     double beta = f0;
     const double goal = eta * f0;
     for (int cycle = 0; cycle < max_cycles; ++cycle) {
-      // Arnoldi with classical Gram-Schmidt, twice (one fused pass of dot products each).
-      std::vector<std::vector<double>> H(std::size_t(m_) + 1, std::vector<double>(std::size_t(m_), 0.0));
-      const std::size_t m = std::size_t(m_);
-      std::vector<double> cs(m, 0.0), sn(m, 0.0), e(m + 1, 0.0);
-      e[0] = beta;
+      Hessenberg H(m_, beta);
       int used = 0;
       for (int j = 0; j < m_; ++j) {
-        const Fields& next = basis_[std::size_t(j) + 1];
-        if (preconditioned()) precondition(basis_[std::size_t(j)], zbasis_[std::size_t(j)], n);
-        jacobian_times(z, g, preconditioned() ? zbasis_[std::size_t(j)] : basis_[std::size_t(j)], next, znorm);
-        ++counts_.krylov;
-        std::vector<std::vector<Real*>> prev;
-        for (int i = 0; i <= j; ++i) prev.push_back(ptrs(basis_[std::size_t(i)]));
-        for (int pass = 0; pass < 2; ++pass) {
-          const std::vector<double> h = summed(store_.comm(), block_ops::dots<Real>(prev, ptrs(next), n));
-          subtract(next, h, n);
-          for (int i = 0; i <= j; ++i) H[std::size_t(i)][std::size_t(j)] += h[std::size_t(i)];
-        }
-        const double hn = normalise(next, n);
-        H[std::size_t(j) + 1][std::size_t(j)] = hn;
-        // Givens rotations: the least-squares residual |beta e1 - H y| is |e[j + 1]|.
-        for (int i = 0; i < j; ++i) {
-          const double a = H[std::size_t(i)][std::size_t(j)], b = H[std::size_t(i) + 1][std::size_t(j)];
-          H[std::size_t(i)][std::size_t(j)] = cs[std::size_t(i)] * a + sn[std::size_t(i)] * b;
-          H[std::size_t(i) + 1][std::size_t(j)] = -sn[std::size_t(i)] * a + cs[std::size_t(i)] * b;
-        }
-        const double a = H[std::size_t(j)][std::size_t(j)], b = H[std::size_t(j) + 1][std::size_t(j)];
-        const double r = std::hypot(a, b);
-        cs[std::size_t(j)] = r > 0 ? a / r : 1.0;
-        sn[std::size_t(j)] = r > 0 ? b / r : 0.0;
-        H[std::size_t(j)][std::size_t(j)] = r;
-        H[std::size_t(j) + 1][std::size_t(j)] = 0;
-        e[std::size_t(j) + 1] = -sn[std::size_t(j)] * e[std::size_t(j)];
-        e[std::size_t(j)] = cs[std::size_t(j)] * e[std::size_t(j)];
+        const double hn = arnoldi_step(z, g, j, znorm, H, n);
+        H.rotate(j);
         used = j + 1;
-        if (std::fabs(e[std::size_t(j) + 1]) <= goal || !(hn > 0)) break;
+        if (std::fabs(H.residual(j + 1)) <= goal || !(hn > 0)) break;
       }
-      // y from the triangular system; delta += V y.
-      std::vector<double> y(std::size_t(used), 0.0);
-      for (int i = used - 1; i >= 0; --i) {
-        double s = e[std::size_t(i)];
-        for (int k = i + 1; k < used; ++k) s -= H[std::size_t(i)][std::size_t(k)] * y[std::size_t(k)];
-        y[std::size_t(i)] = H[std::size_t(i)][std::size_t(i)] != 0 ? s / H[std::size_t(i)][std::size_t(i)] : 0.0;
-      }
-      {
-        // delta += Z y (flexible: the preconditioned directions), or V y.
-        const std::vector<Fields>& dirs = preconditioned() ? zbasis_ : basis_;
-        std::vector<std::vector<Real*>> bs;
-        for (int j = 0; j < used; ++j) bs.push_back(ptrs(dirs[std::size_t(j)]));
-        block_ops::add_combination(ptrs(step_), bs, y, n);
-      }
-      const double res = std::fabs(e[std::size_t(used)]);
-      if (res <= goal || cycle + 1 == max_cycles) break;
-      // Restart: the residual -F - J delta is V_{used+1} (e rotated back); rebuild it as the new
-      // first basis vector from the Arnoldi relation (no extra evaluation).
-      std::vector<double> coef(std::size_t(used) + 1, 0.0);
-      coef[std::size_t(used)] = e[std::size_t(used)];
-      for (int i = used - 1; i >= 0; --i) {
-        // Undo rotation i on (coef_i, coef_i+1).
-        const double c1 = coef[std::size_t(i)], c2 = coef[std::size_t(i) + 1];
-        coef[std::size_t(i)] = cs[std::size_t(i)] * c1 - sn[std::size_t(i)] * c2;
-        coef[std::size_t(i) + 1] = sn[std::size_t(i)] * c1 + cs[std::size_t(i)] * c2;
-      }
-      // The new first vector, sum_j coef_j v_j, built in v_m (free: its old value is among the
-      // terms only when used = m, and add_combination reads each element before writing it).
-      const Fields& scratch = basis_[std::size_t(m_)];
-      {
-        std::vector<std::vector<Real*>> bs;
-        for (int j = 0; j <= used; ++j) bs.push_back(ptrs(basis_[std::size_t(j)]));
-        std::vector<double> c2(coef.begin(), coef.end());
-        if (used == m_) {
-          c2[std::size_t(m_)] -= 1.0;  // scratch += sum c v - scratch: its own term enters once
-          block_ops::add_combination(ptrs(scratch), bs, c2, n);
-        } else {
-          for (Real* c : ptrs(scratch)) std::fill(c, c + n, Real(0));
-          block_ops::add_combination(ptrs(scratch), bs, c2, n);
-        }
-      }
-      for (int c = 0; c < k_; ++c) {
-        const Real* src = store_.data(scratch[std::size_t(c)]);
-        std::copy(src, src + n, store_.data(basis_[0][std::size_t(c)]));
-      }
-      beta = normalise(basis_[0], n);
+      add_to_step(H.solve(used), n);
+      if (std::fabs(H.residual(used)) <= goal || cycle + 1 == max_cycles) break;
+      beta = restart_basis(H.residual_in_basis(used), used, n);
       if (!(beta > goal)) break;
     }
     // Back to unweighted variables.
+    const std::vector<double>& w = problem_.weights;
+    const long long nn = (long long)n;
     const auto d = ptrs(step_);
     for (int c = 0; c < k_; ++c) {
       Real* dc = d[std::size_t(c)];
