@@ -312,12 +312,10 @@ const ClusterList<Real, Dim>& CellList<Real, Dim>::cluster_list(std::size_t widt
   return *cache->clusters.back();
 }
 
+// Clusters: up to `width` consecutive owned particles of one row of cells (cell_of_ does not
+// decrease along the owned range, and a row is the cells of one index on the axes above x).
 template <class Real, int Dim>
-void CellList<Real, Dim>::fill_cluster_list(ClusterList<Real, Dim>& list, std::size_t width) const {
-  list.width = width;
-  list.shifts = shift_table();
-  // Clusters: up to `width` consecutive owned particles of one row of cells (cell_of_ does not
-  // decrease along the owned range, and a row is the cells of one index on the axes above x).
+void CellList<Real, Dim>::cluster_starts(ClusterList<Real, Dim>& list, std::size_t width) const {
   const std::size_t row_len = ncell_[0];
   list.first.clear();
   for (std::size_t i = 0; i < n_owned_;) {
@@ -328,114 +326,116 @@ void CellList<Real, Dim>::fill_cluster_list(ClusterList<Real, Dim>& list, std::s
     i = e;
   }
   list.first.push_back(std::uint32_t(n_owned_));
-  const std::size_t nclusters = list.num_clusters();
-  // As in fill_pair_list: radius + skin, widened by a few ulps.
-  const double reach = (double(opt_.radius) + double(opt_.skin)) * (1.0 + 64.0 * std::numeric_limits<Real>::epsilon());
-  const double reach2 = reach * reach;
-  // Each thread appends the candidates and groups of the clusters it takes to its own flat
-  // arrays (no allocation per cluster); `where` says where each cluster's went. The arrays are
-  // the thread's own from build to build (thread_local: a run builds a list at every sort, and
-  // fresh ones would be fresh pages every time, faulted in one by one).
-  struct Where {
-    std::size_t thread = 0, j0 = 0, nj = 0, g0 = 0, ng = 0;
+}
+
+namespace {
+
+// Where a cluster's candidates and groups went: the thread that scanned it and its ranges in
+// that thread's arrays.
+struct ClusterOutput {
+  std::size_t thread = 0, j0 = 0, nj = 0, g0 = 0, ng = 0;
+};
+
+// One thread's work on the clusters it takes: the candidates within reach of each (cluster_scan
+// over the segments of its stencil), grouped by periodic shift. The candidate and group arrays
+// are the thread's own from build to build (thread_local: a run builds a list at every sort, and
+// fresh ones would be fresh pages every time, faulted in one by one).
+template <class Real, int Dim>
+struct ClusterScanner {
+  // One segment of the stencil: its shift and its candidates js[begin, end).
+  struct Segment {
+    std::uint8_t shift;
+    std::size_t begin, end;
   };
-  std::vector<Where> where(nclusters);
-  const std::size_t max_threads = std::size_t(omp_get_max_threads());
-  std::vector<const std::uint32_t*> js_of(max_threads, nullptr);
-  std::vector<const ClusterGroup*> gs_of(max_threads, nullptr);
-#pragma omp parallel
-  {
-    const std::size_t t = std::size_t(omp_get_thread_num());
-    static thread_local UninitialisedVector<std::uint32_t> js;
-    static thread_local UninitialisedVector<ClusterGroup> gs;
+
+  UninitialisedVector<std::uint32_t>& js;
+  UninitialisedVector<ClusterGroup>& gs;
+  std::vector<Segment> segments;
+  std::vector<std::uint32_t> in_box, reordered;
+  std::vector<double> box_r2;
+  // The cluster's positions in double, axis by axis (width <= 256), padded with infinities
+  // (never within reach) for the batches of cluster_scan.
+  std::array<std::array<double, 256 + cluster_scan::padding>, Dim> xc;
+  const cluster_scan::Passes<Real, Dim>& pass = cluster_scan::passes<Real, Dim>();
+  cluster_scan::Cluster<Dim> cluster;
+  std::array<const Real*, Dim> xr;
+  std::size_t j_begin = 0;
+
+  ClusterScanner(UninitialisedVector<std::uint32_t>& j, UninitialisedVector<ClusterGroup>& g, double reach2,
+                 const std::array<const Real*, Dim>& x)
+      : js(j), gs(g), xr(x) {
     js.clear();
     gs.clear();
-    // One segment of the stencil: its shift and its candidates js[begin, end).
-    struct Segment {
-      std::uint8_t shift;
-      std::size_t begin, end;
-    };
-    std::vector<Segment> segments;
-    std::vector<std::uint32_t> in_box, reordered;
-    std::vector<double> box_r2;
-    // The cluster's positions in double, axis by axis (width <= 256), padded with infinities
-    // (never within reach) for the batches of cluster_scan.
-    std::array<std::array<double, 256 + cluster_scan::padding>, Dim> xc;
-    const cluster_scan::Passes<Real, Dim>& scan_pass = cluster_scan::passes<Real, Dim>();
-    cluster_scan::Cluster<Dim> cluster;
     cluster.reach2 = reach2;
     for (int d = 0; d < Dim; ++d) cluster.x[d] = xc[d].data();
-    std::array<const Real*, Dim> xr;
-    for (int d = 0; d < Dim; ++d) xr[d] = x_ref_[d].data();
-#pragma omp for schedule(dynamic, 16)
-    for (long long cc = 0; cc < (long long)nclusters; ++cc) {
-      const std::size_t c = std::size_t(cc), a = list.first[c], b = list.first[c + 1], len = b - a;
-      cluster.len = len;
-      for (int d = 0; d < Dim; ++d) {
-        for (std::size_t i = 0; i < len; ++i) xc[d][i] = double(xr[d][a + i]);
-        for (std::size_t i = len; i < len + cluster_scan::padding; ++i) xc[d][i] = std::numeric_limits<double>::infinity();
-        double& lo = cluster.lo[d];
-        double& hi = cluster.hi[d];
-        lo = hi = xc[d][0];
-        for (std::size_t i = 0; i < len; ++i) {
-          lo = std::min(lo, xc[d][i]);
-          hi = std::max(hi, xc[d][i]);
-        }
-      }
-      // The stencil of the cluster's cells: one row, columns from those of its first and last.
-      const std::size_t j_begin = js.size();
-      segments.clear();
-      const auto cell = cell_coords(cell_of_[a]);
-      const long long col_last = (long long)(cell_of_[b - 1] % row_len);
-      const auto scan = [&](std::size_t jb, std::size_t je, const std::array<double, Dim>& s, std::uint8_t id) {
-        const std::size_t n = je - jb, before = js.size();
-        if (in_box.size() < n) {
-          in_box.resize(n);
-          box_r2.resize(n);
-        }
-        js.resize(before + n);
-        const std::size_t kept = scan_pass.scan(cluster, xr, jb, je, s, box_r2.data(), in_box.data(), js.data() + before);
-        js.resize(before + kept);
-        if (kept > 0) segments.push_back(Segment{id, before, js.size()});
-      };
-      for_each_stencil_segment(cell, col_last, [&](std::size_t first, std::size_t last, const std::array<long long, Dim>& wrap) {
-        std::array<double, Dim> s;
-        int id = 0, scale = 1;
-        for (int d = 0; d < Dim; ++d, scale *= 3) {
-          s[d] = double(Real(wrap[d]) * period_[d]);
-          id += int(wrap[d] + 1) * scale;
-        }
-        scan(owned_start_[first], owned_start_[last], s, std::uint8_t(id));
-        scan(n_owned_ + ghost_start_[first], n_owned_ + ghost_start_[last], s, std::uint8_t(id));
-      });
-      // One group per shift (almost always one, then already in order), each in visiting order.
-      const bool one_shift =
-          std::all_of(segments.begin(), segments.end(), [&](const Segment& g) { return g.shift == segments[0].shift; });
-      if (!one_shift) {
-        std::stable_sort(segments.begin(), segments.end(), [](const Segment& g, const Segment& h) { return g.shift < h.shift; });
-        reordered.clear();
-        for (Segment& g : segments) {
-          const std::size_t begin = j_begin + reordered.size();
-          reordered.insert(reordered.end(), js.begin() + long(g.begin), js.begin() + long(g.end));
-          g.end = begin + (g.end - g.begin);
-          g.begin = begin;
-        }
-        std::copy(reordered.begin(), reordered.end(), js.begin() + long(j_begin));
-      }
-      const std::size_t g_begin = gs.size();
-      for (std::size_t q = 0; q < segments.size(); ++q) {
-        const Segment& g = segments[q];
-        const auto lo_j = std::uint32_t(g.begin - j_begin), hi_j = std::uint32_t(g.end - j_begin);
-        if (q > 0 && g.shift == segments[q - 1].shift)
-          gs.back().end = hi_j;
-        else
-          gs.push_back(ClusterGroup{lo_j, hi_j, g.shift});
-      }
-      where[c] = Where{t, j_begin, js.size() - j_begin, g_begin, gs.size() - g_begin};
-    }
-    js_of[t] = js.data();
-    gs_of[t] = gs.data();
   }
+
+  // Particles [a, a + len): their positions and bounding box; a fresh candidate list.
+  void load(std::size_t a, std::size_t len) {
+    cluster.len = len;
+    for (int d = 0; d < Dim; ++d) {
+      for (std::size_t i = 0; i < len; ++i) xc[d][i] = double(xr[d][a + i]);
+      for (std::size_t i = len; i < len + cluster_scan::padding; ++i) xc[d][i] = std::numeric_limits<double>::infinity();
+      double& lo = cluster.lo[d];
+      double& hi = cluster.hi[d];
+      lo = hi = xc[d][0];
+      for (std::size_t i = 0; i < len; ++i) {
+        lo = std::min(lo, xc[d][i]);
+        hi = std::max(hi, xc[d][i]);
+      }
+    }
+    j_begin = js.size();
+    segments.clear();
+  }
+
+  // The candidates [jb, je) within reach under shift s (segment id).
+  void scan(std::size_t jb, std::size_t je, const std::array<double, Dim>& s, std::uint8_t id) {
+    const std::size_t n = je - jb, before = js.size();
+    if (in_box.size() < n) {
+      in_box.resize(n);
+      box_r2.resize(n);
+    }
+    js.resize(before + n);
+    const std::size_t kept = pass.scan(cluster, xr, jb, je, s, box_r2.data(), in_box.data(), js.data() + before);
+    js.resize(before + kept);
+    if (kept > 0) segments.push_back(Segment{id, before, js.size()});
+  }
+
+  // One group per shift (almost always one, then already in order), each in visiting order.
+  ClusterOutput finish(std::size_t thread) {
+    const bool one_shift =
+        std::all_of(segments.begin(), segments.end(), [&](const Segment& g) { return g.shift == segments[0].shift; });
+    if (!one_shift) {
+      std::stable_sort(segments.begin(), segments.end(), [](const Segment& g, const Segment& h) { return g.shift < h.shift; });
+      reordered.clear();
+      for (Segment& g : segments) {
+        const std::size_t begin = j_begin + reordered.size();
+        reordered.insert(reordered.end(), js.begin() + long(g.begin), js.begin() + long(g.end));
+        g.end = begin + (g.end - g.begin);
+        g.begin = begin;
+      }
+      std::copy(reordered.begin(), reordered.end(), js.begin() + long(j_begin));
+    }
+    const std::size_t g_begin = gs.size();
+    for (std::size_t q = 0; q < segments.size(); ++q) {
+      const Segment& g = segments[q];
+      const auto lo_j = std::uint32_t(g.begin - j_begin), hi_j = std::uint32_t(g.end - j_begin);
+      if (q > 0 && g.shift == segments[q - 1].shift)
+        gs.back().end = hi_j;
+      else
+        gs.push_back(ClusterGroup{lo_j, hi_j, g.shift});
+    }
+    return ClusterOutput{thread, j_begin, js.size() - j_begin, g_begin, gs.size() - g_begin};
+  }
+};
+
+// The threads' candidates and groups copied into the list, cluster by cluster. Each thread copies
+// the clusters the sweep will give it (traverse_clusters): their part of the list is then in its
+// caches.
+template <class Real, int Dim>
+void gather_clusters(ClusterList<Real, Dim>& list, std::size_t n_owned, const std::vector<ClusterOutput>& where,
+                     const std::vector<const std::uint32_t*>& js_of, const std::vector<const ClusterGroup*>& gs_of) {
+  const std::size_t nclusters = list.num_clusters();
   list.group_start.assign(nclusters + 1, 0);
   std::vector<std::size_t> j_start(nclusters + 1, 0);
   for (std::size_t c = 0; c < nclusters; ++c) {
@@ -446,13 +446,11 @@ void CellList<Real, Dim>::fill_cluster_list(ClusterList<Real, Dim>& list, std::s
     throw std::invalid_argument("CellList::cluster_list: too many candidates (" + std::to_string(j_start[nclusters]) + ")");
   list.groups.resize(list.group_start[nclusters]);
   list.j.resize(j_start[nclusters]);
-  // Each thread copies the clusters the sweep will give it (traverse_clusters): their part of
-  // the list is then in its caches.
 #pragma omp parallel
   {
-    const auto [c_begin, c_end] = static_items(list.first.data(), nclusters, n_owned_);
+    const auto [c_begin, c_end] = static_items(list.first.data(), nclusters, n_owned);
     for (std::size_t c = c_begin; c < c_end; ++c) {
-      const Where& w = where[c];
+      const ClusterOutput& w = where[c];
       const std::uint32_t* js = js_of[w.thread] + w.j0;
       std::copy(js, js + w.nj, list.j.begin() + long(j_start[c]));
       const ClusterGroup* gs = gs_of[w.thread] + w.g0;
@@ -464,6 +462,54 @@ void CellList<Real, Dim>::fill_cluster_list(ClusterList<Real, Dim>& list, std::s
       }
     }
   }
+}
+
+}  // namespace
+
+template <class Real, int Dim>
+void CellList<Real, Dim>::fill_cluster_list(ClusterList<Real, Dim>& list, std::size_t width) const {
+  list.width = width;
+  list.shifts = shift_table();
+  cluster_starts(list, width);
+  const std::size_t nclusters = list.num_clusters(), row_len = ncell_[0];
+  // As in fill_pair_list: radius + skin, widened by a few ulps.
+  const double reach = (double(opt_.radius) + double(opt_.skin)) * (1.0 + 64.0 * std::numeric_limits<Real>::epsilon());
+  std::vector<ClusterOutput> where(nclusters);
+  const std::size_t max_threads = std::size_t(omp_get_max_threads());
+  std::vector<const std::uint32_t*> js_of(max_threads, nullptr);
+  std::vector<const ClusterGroup*> gs_of(max_threads, nullptr);
+  std::array<const Real*, Dim> xr;
+  for (int d = 0; d < Dim; ++d) xr[d] = x_ref_[d].data();
+#pragma omp parallel
+  {
+    const std::size_t t = std::size_t(omp_get_thread_num());
+    static thread_local UninitialisedVector<std::uint32_t> js;
+    static thread_local UninitialisedVector<ClusterGroup> gs;
+    ClusterScanner<Real, Dim> scanner(js, gs, reach * reach, xr);
+#pragma omp for schedule(dynamic, 16)
+    for (long long cc = 0; cc < (long long)nclusters; ++cc) {
+      const std::size_t c = std::size_t(cc), a = list.first[c], b = list.first[c + 1];
+      scanner.load(a, b - a);
+      // The stencil of the cluster's cells: one row, columns from those of its first and last.
+      const long long col_last = (long long)(cell_of_[b - 1] % row_len);
+      for_each_stencil_segment(cell_coords(cell_of_[a]), col_last,
+                               [&](std::size_t first, std::size_t last, const std::array<long long, Dim>& wrap) {
+                                 std::array<double, Dim> s;
+                                 int id = 0, scale = 1;
+                                 for (int d = 0; d < Dim; ++d, scale *= 3) {
+                                   s[d] = double(Real(wrap[d]) * period_[d]);
+                                   id += int(wrap[d] + 1) * scale;
+                                 }
+                                 scanner.scan(owned_start_[first], owned_start_[last], s, std::uint8_t(id));
+                                 scanner.scan(n_owned_ + ghost_start_[first], n_owned_ + ghost_start_[last], s,
+                                              std::uint8_t(id));
+                               });
+      where[c] = scanner.finish(t);
+    }
+    js_of[t] = js.data();
+    gs_of[t] = gs.data();
+  }
+  gather_clusters(list, n_owned_, where, js_of, gs_of);
 }
 
 template <class Real, int Dim>

@@ -220,6 +220,7 @@ class CellList {
   std::size_t cell_index(const std::array<Real, Dim>& pos) const;
   void fill_pair_list(PairList<Real, Dim>& list, std::size_t width) const;
   void fill_cluster_list(ClusterList<Real, Dim>& list, std::size_t width) const;
+  void cluster_starts(ClusterList<Real, Dim>& list, std::size_t width) const;
   std::array<std::array<Real, Dim>, PairList<Real, Dim>::num_shifts> shift_table() const;
   std::array<long long, Dim> cell_coords(std::size_t cell) const;
   // segment(first, last, wrap) for every run of cells [first, last) of one row and one periodic
