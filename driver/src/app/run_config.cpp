@@ -135,14 +135,14 @@ void check_resolvable(const RunConfig& c, const Scene& sc) {
 
 }  // namespace
 
-void validate(const RunConfig& c) {
+void validate(const RunConfig& c, bool needs_out) {
   options::validate(all_options(), c);
   const Scene sc = make_scene(c.scene);  // the scene checks the parameters it cannot set up
   if (c.machine.precision == "float")
     check_resolvable<float>(c, sc);
   else
     check_resolvable<double>(c, sc);
-  if (c.output.out.empty()) throw std::invalid_argument("--out DIR is required");
+  if (needs_out && c.output.out.empty()) throw std::invalid_argument("--out DIR is required");
   if (c.machine.threads > thread_cap())
     throw std::invalid_argument(fmt::format("--threads {} is far more than the {} cores of this machine (at most {})",
                                             c.machine.threads, machine_cores(), thread_cap()));

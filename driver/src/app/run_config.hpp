@@ -51,8 +51,8 @@ const options::Table<RunConfig>& all_options();
 const options::Row<RunConfig>* find_option(const std::string& name);
 
 // Every row's checks and the rules that combine options; throws std::invalid_argument naming
-// the offending option.
-void validate(const RunConfig& c);
+// the offending option. needs_out: the command's --out is required (a Python run may have none).
+void validate(const RunConfig& c, bool needs_out = true);
 
 // Refuses (std::invalid_argument) an option in given (as typed, "--alpha") that does not apply
 // to the configured run, naming it and where it applies: the rows' own rules (when_given: a

@@ -65,6 +65,8 @@ class Table : public Persistent {
   // Not this rank's file (distributed runs: rank 0 writes the tables).
   void mute() { muted_ = true; }
   const std::string& file() const { return file_; }
+  // The header and the rows so far (those written to the file and those still buffered).
+  std::string content() const { return rows_.read_content(); }
   // A fresh run: the file in dir starts with what the table holds so far.
   void create(const fs::path& dir) { rows_.create(dir / file_); }
   // A restart: continue the file in dir from the checkpointed run's file in source_dir.
