@@ -1,4 +1,5 @@
-# The Python module impsph (pybind11): the kernels on NumPy arrays without copies.
+# The Python module impsph (pybind11): the kernels on NumPy arrays without copies, and the driver
+# as impsph.Simulation.
 # Built against /usr/bin/python3 (the Debian interpreter whose numpy and pytest setup.sh installs),
 # whatever python3 comes first on PATH.
 set(Python3_EXECUTABLE /usr/bin/python3 CACHE FILEPATH "The interpreter the Python module is built for")
@@ -19,11 +20,11 @@ if(IMPSPH_PYTHON)
     message(FATAL_ERROR "IMPSPH_PYTHON=ON needs ${Python3_EXECUTABLE} with its development files")
   endif()
   find_package(pybind11 CONFIG REQUIRED)
-  pybind11_add_module(impsph_python MODULE src/module.cpp src/kernels.cpp)
+  pybind11_add_module(impsph_python MODULE src/module.cpp src/kernels.cpp src/simulation.cpp)
   # The module is `impsph`, in build/python: PYTHONPATH=build/python imports it from the build tree.
   set_target_properties(impsph_python PROPERTIES OUTPUT_NAME impsph
                         LIBRARY_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
-  target_link_libraries(impsph_python PRIVATE impsph::kernels)
+  target_link_libraries(impsph_python PRIVATE impsph::kernels impsph_driver)
   target_compile_definitions(impsph_python PRIVATE IMPSPH_VERSION="${PROJECT_VERSION}")
 
   # Installed into the interpreter's site-packages under the install prefix (Debian's
@@ -51,7 +52,7 @@ if(IMPSPH_BUILD_TESTS)
   else()
     set(py_env "OMP_WAIT_POLICY=PASSIVE")
   endif()
-  foreach(t kernels example install overhead)
+  foreach(t kernels example install overhead simulation)
     add_test(NAME Python.${t}
              COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/tests/test_${t}.py)
     set_tests_properties(Python.${t} PROPERTIES ENVIRONMENT "${py_env}" TIMEOUT 300)
