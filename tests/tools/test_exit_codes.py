@@ -34,7 +34,8 @@ class ExitCodes(unittest.TestCase):
         self.assertEqual(set(readme_table()), codes)
 
     def test_statuses_match_the_driver(self):
-        source = read("driver", "src", "app", "simulation.cpp")
+        # The command's run and the stepping core it runs on.
+        source = read("driver", "src", "app", "simulation.cpp") + read("driver", "src", "app", "run_core.hpp")
         written = set(re.findall(r'status_ = "([a-z]+)"', source))
         initial = re.search(r'std::string status_ = "([a-z]+)"', source).group(1)
         self.assertEqual(initial, "running")
