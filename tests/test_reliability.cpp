@@ -208,7 +208,8 @@ TEST(Checkpoint, HostileContentWithValidChecksumIsHandled) {
     std::ofstream(f, std::ios::binary) << resealed(b);
     std::string log;
     const int rc = impsph("run --restart " + f.string() + " --steps 3 --quiet --overwrite --out " + (dir / "out").string(), &log);
-    ASSERT_TRUE(rc == 0 || rc == 2 || rc == 3) << "exit " << rc << ": " << log;
+    // A state mutated past its checks may run to the end with its energy off: "suspect", exit 4.
+    ASSERT_TRUE(rc == 0 || rc == 2 || rc == 3 || rc == 4) << "exit " << rc << ": " << log;
     if (rc == 2) {
       ++clean_errors;
       EXPECT_NE(log.find("impsph: "), std::string::npos) << log;
