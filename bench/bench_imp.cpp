@@ -36,7 +36,7 @@ void scheme_steps(benchmark::State& state, const std::string& scheme, int nx, in
   set_threads(threads);
   RunConfig cfg;
   cfg.scene.nx = nx;
-  cfg.run.cfl = 0.2;
+  cfg.time.cfl = 0.2;
   cfg.integrator.scheme = scheme;
   ImpactRun<Real> run(cfg);
   long iters = 0, sweeps = 0;

@@ -122,8 +122,8 @@ void preconditioned_steps(benchmark::State& state, int nx, int threads) {
   RunConfig cfg;
   cfg.scene.nx = nx;
   cfg.scene.mach = 0.01;
-  cfg.run.cfl = 50;
-  cfg.run.dt_control = DtControl::fixed;
+  cfg.time.cfl = 50;
+  cfg.time.dt_control = DtControl::fixed;
   cfg.integrator.positions = MidPositions::start;
   cfg.solver.solver = "newton";
   cfg.solver.preconditioner = "schur";

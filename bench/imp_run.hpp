@@ -63,8 +63,8 @@ void run_steps(benchmark::State& state, ImpactRun<Real>& run, long& iters, long&
 inline RunConfig fixed_iterations_config(int nx, int k, const std::string& solver = "relax") {
   RunConfig cfg;
   cfg.scene.nx = nx;
-  cfg.run.cfl = 1.0;
-  cfg.run.dt_control = DtControl::fixed;
+  cfg.time.cfl = 1.0;
+  cfg.time.dt_control = DtControl::fixed;
   cfg.integrator.scheme = "imp-geometric";
   cfg.solver.solver = solver;
   cfg.solver.relax = Relaxation::fixed;

@@ -60,9 +60,9 @@ struct TestRun : Assembly<Real, Dim>, RunObserver<Real, Dim> {
 inline RunConfig tight(const std::string& scheme, double cfl = 1.0) {
   RunConfig c;
   c.solver.solver = "relax";
-  c.run.dt_control = DtControl::fixed;
+  c.time.dt_control = DtControl::fixed;
   c.scene.nx = 20;
-  c.run.cfl = cfl;
+  c.time.cfl = cfl;
   c.integrator.scheme = scheme;
   c.integrator.tol = 1e-13;
   c.integrator.max_iters = 400;

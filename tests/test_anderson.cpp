@@ -18,9 +18,9 @@ using Stepper = test::TestRun<Real, Dim>;
 // Every step at the given CFL: these tests are about what the solver does within a step.
 RunConfig base(double cfl, const std::string& solver) {
   RunConfig c;
-  c.run.dt_control = DtControl::fixed;
+  c.time.dt_control = DtControl::fixed;
   c.scene.nx = 20;
-  c.run.cfl = cfl;
+  c.time.cfl = cfl;
   c.solver.solver = solver;
   c.output.out = "unused";
   return c;

@@ -58,9 +58,9 @@ INSTANTIATE_TEST_SUITE_P(Eos, ByEos, ::testing::Values("linear", "tait"),
 // 2e-3 bounds it with margin while the old rule's drift is ~100x larger.
 TEST(ImpGeometric, BoundedDriftAtCfl10) {
   RunConfig c;
-  c.run.dt_control = DtControl::fixed;
+  c.time.dt_control = DtControl::fixed;
   c.scene.nx = 40;
-  c.run.cfl = 10;
+  c.time.cfl = 10;
   c.integrator.max_iters = 1600;
   c.solver.solver = "relax";
   c.solver.alpha = 0.99;
@@ -189,7 +189,7 @@ TEST(ImpGeometric, FloatConservesToSinglePrecision) {
 TEST(Explicit, Rk4ConvergesWithTheStep) {
   RunConfig c = tight("rk4", 0.2);
   ImpactRun<double, 2> coarse(c);
-  c.run.cfl = 0.1;
+  c.time.cfl = 0.1;
   ImpactRun<double, 2> fine(c);
   const double ec = coarse.advance(15).max_state_drift, ef = fine.advance(30).max_state_drift;
   EXPECT_GT(ec, 8 * ef);

@@ -45,11 +45,11 @@ Scene translating_lattice(int nx, const std::array<double, 3>& U, bool periodic)
 // Every step at the given CFL: the tests count sorts and compare steps.
 RunConfig config(const std::string& scheme, double cfl) {
   RunConfig c;
-  c.run.dt_control = DtControl::fixed;
+  c.time.dt_control = DtControl::fixed;
   c.integrator.scheme = scheme;
   c.integrator.tol = 1e-12;
   c.integrator.max_iters = 200;
-  c.run.cfl = cfl;
+  c.time.cfl = cfl;
   c.output.out = "unused";
   return c;
 }

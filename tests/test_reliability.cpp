@@ -382,7 +382,7 @@ TEST(Options, EveryOptionSaysWhereItApplies) {
                 c.integrator.scheme = scheme;
                 c.solver.solver = impsph::is_implicit(scheme) ? solver : "relax";
                 c.solver.relax = relax;
-                c.run.dt_control = control;
+                c.time.dt_control = control;
                 c.scene.name = scene;
                 c.model.eos = eos;
                 c.output.checkpoint_every = checkpoint_every;
@@ -417,7 +417,7 @@ TEST(Options, ApplicabilityOfGivenOptions) {
   c.solver.solver = "anderson";
   EXPECT_NO_THROW(impsph::check_applicable(c, {"--anderson-damping", "--tol"}));
   EXPECT_THROW(impsph::check_applicable(c, {"--alpha"}), std::invalid_argument);
-  c.run.dt_control = impsph::DtControl::fixed;
+  c.time.dt_control = impsph::DtControl::fixed;
   EXPECT_THROW(impsph::check_applicable(c, {"--dt-min"}), std::invalid_argument);
   // --keep-checkpoints of a run that writes none would change nothing.
   EXPECT_THROW(impsph::check_applicable(c, {"--keep-checkpoints"}), std::invalid_argument);
@@ -525,7 +525,7 @@ TEST(RunLoop, NonFinitePositionIsADivergence) {
     impsph::RunConfig c;
     c.scene.nx = 8;
     c.integrator.scheme = scheme;
-    c.run.dt_control = impsph::DtControl::fixed;
+    c.time.dt_control = impsph::DtControl::fixed;
     c.output.out = "unused";
     impsph::Assembly<double, 2> run(c);
     run.particles[run.particles.x()[0]][5] = std::numeric_limits<double>::quiet_NaN();

@@ -66,10 +66,10 @@ struct WaveRun {
 // The 2D wave at nx 32 (mode 1, A = 1e-3, Ma 0.1: c0 = 10), `steps` steps of one scheme.
 WaveRun wave(const std::string& scheme, double cfl, long steps) {
   RunConfig c;
-  c.run.dt_control = DtControl::fixed;  // the theory is per step of the given CFL
+  c.time.dt_control = DtControl::fixed;  // the theory is per step of the given CFL
   c.scene.name = "acoustic-wave";
   c.scene.nx = 32;
-  c.run.cfl = cfl;
+  c.time.cfl = cfl;
   c.integrator.scheme = scheme;
   c.integrator.tol = 1e-12;
   c.integrator.max_iters = 400;
@@ -158,13 +158,13 @@ TEST(TaylorGreen, VelocityErrorFallsWithResolution) {
   std::vector<double> errors;
   for (int nx : {16, 32, 64}) {
     RunConfig c;
-    c.run.dt_control = DtControl::fixed;
+    c.time.dt_control = DtControl::fixed;
     c.scene.name = "taylor-green";
     c.scene.nx = nx;
     c.scene.hdx = 3;
     c.scene.mach = 0.02;
-    c.run.cfl = 0.25;
-    c.run.t_end = 0.25;
+    c.time.cfl = 0.25;
+    c.time.t_end = 0.25;
     c.integrator.scheme = "rk4";
     c.output.out = "unused";
     SceneRun<double, 2> run(c);

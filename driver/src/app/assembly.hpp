@@ -56,9 +56,9 @@ struct Assembly {
     is.neighbours.domain = scene.domain;
     is.energy_scale = e0 > 0 ? e0 : 1.0;
     integrator = make_integrator<Real, Dim>(is, particles);
-    dt = c.run.cfl * scene.h / scene.c0;
-    t_end = c.run.t_end * scene.length / scene.c0;
-    StepController control(c.run, dt, scene.h / scene.c0);
+    dt = c.time.cfl * scene.h / scene.c0;
+    t_end = c.time.t_end * scene.length / scene.c0;
+    StepController control(c.time, dt, scene.h / scene.c0);
     if (is_implicit(c.integrator.scheme)) control.set_budget(c.integrator.tol, c.integrator.max_iters);
     loop = std::make_unique<RunLoop<Real, Dim>>(particles, *model, *integrator, control);
   } catch (const OutOfMemory&) {
@@ -74,28 +74,28 @@ struct Assembly {
     const double left = std::max(0.0, t_end - loop->clock.t);
     double to_end = std::max(1.0, std::ceil(left / dt - 1e-9));
     if (!(to_end == to_end)) to_end = std::numeric_limits<double>::infinity();
-    if (config.run.max_steps > 0) to_end = std::min(to_end, double(config.run.max_steps - loop->clock.step));
+    if (config.time.step_limit > 0) to_end = std::min(to_end, double(config.time.step_limit - loop->clock.step));
     return to_end;
   }
 
-  // Fixed steps: the number to t_end (the last one shortened to land on it), or max_steps if
+  // Fixed steps: the number to t_end (the last one shortened to land on it), or step_limit if
   // fewer. Adaptive: an estimate from the present step size.
   long total_steps() const {
     if (adaptive()) {
       const double left = std::max(0.0, t_end - loop->clock.t) / loop->control.dt();
       const long estimate = loop->clock.step + long(std::min(1e15, std::ceil(left - 1e-9)));
-      return config.run.max_steps > 0 ? std::min(config.run.max_steps, estimate) : estimate;
+      return config.time.step_limit > 0 ? std::min(config.time.step_limit, estimate) : estimate;
     }
     const double steps = std::ceil(t_end / dt - 1e-9);  // fits: the plan was checked (max-steps <= 1e15)
     const long to_end = steps < 1 ? 1L : steps > 1e15 ? long(1e15) : long(steps);
-    return config.run.max_steps > 0 ? std::min(config.run.max_steps, to_end) : to_end;
+    return config.time.step_limit > 0 ? std::min(config.time.step_limit, to_end) : to_end;
   }
-  bool adaptive() const { return config.run.dt_control == DtControl::adaptive; }
+  bool adaptive() const { return config.time.dt_control == DtControl::adaptive; }
   bool finished() const {
     if (!adaptive()) return loop->clock.step >= total_steps();
     // Within rounding of t_end: of the step, or of t_end itself when one step would pass it.
     return t_end - loop->clock.t <= 1e-9 * std::min(dt, t_end) ||
-           (config.run.max_steps > 0 && loop->clock.step >= config.run.max_steps);
+           (config.time.step_limit > 0 && loop->clock.step >= config.time.step_limit);
   }
   // The largest dt the next step may take: the requested one, or what is left to t_end.
   double next_dt() const {

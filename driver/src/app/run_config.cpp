@@ -46,7 +46,7 @@ const std::vector<OptionGroup>& option_groups() {
     using R = RunConfig;
     std::vector<OptionGroup> g;
     g.push_back({"scene", "the scene", options::bind(scene_options(), &R::scene)});
-    g.push_back({"time", "time step and end", options::bind(run_control_options(), &R::run)});
+    g.push_back({"time", "time step and end", options::bind(run_control_options(), &R::time)});
     g.push_back({"model", "the physical model", options::bind(model_options(), &R::model)});
     g.push_back({"integrator", "time integration", options::bind(integrator_options(), &R::integrator)});
     g.push_back({"solver", "the IMP's fixed-point solver", options::bind(solver_options(), &R::solver)});

@@ -31,7 +31,7 @@ struct LimitSettings {
 struct RunConfig {
   SceneParams scene;
   ModelSettings model;
-  RunControl run;
+  RunControl time;
   IntegratorSettings integrator;
   SolverSettings solver;
   NeighbourSettings neighbours;

@@ -114,7 +114,7 @@ class RunCore : public RunObserver<Real, Dim>, public Persistent {
       message_ = fmt::format(
           "stopped at --max-steps {} at t c0 = {:.4g}, before --t-end {}: adaptive control cut the step to {:.3g} of "
           "the requested; raise --max-steps, or lower --cfl",
-          cfg_.limits.max_steps, run_.time_in_units(loop.clock.t), cfg_.run.t_end, loop.control.dt() / run_.dt);
+          cfg_.limits.max_steps, run_.time_in_units(loop.clock.t), cfg_.time.t_end, loop.control.dt() / run_.dt);
       return Advance::ended;
     }
     try {
@@ -147,14 +147,14 @@ class RunCore : public RunObserver<Real, Dim>, public Persistent {
   // The run's end moved (the Python module's run(t_end=...)): checked as a new run's plan.
   void set_t_end(double t_end) {
     const RunConfig before = cfg_;
-    cfg_.run.t_end = run_.config.run.t_end = t_end;
+    cfg_.time.t_end = run_.config.time.t_end = t_end;
     run_.t_end = t_end * run_.scene.length / run_.scene.c0;
     try {
       options::validate(all_options(), cfg_);
       check_plan();
     } catch (...) {
       cfg_ = run_.config = before;
-      run_.t_end = before.run.t_end * run_.scene.length / run_.scene.c0;
+      run_.t_end = before.time.t_end * run_.scene.length / run_.scene.c0;
       throw;
     }
   }
@@ -228,19 +228,19 @@ class RunCore : public RunObserver<Real, Dim>, public Persistent {
     if (!std::isnormal(dt) || dt <= 0)
       throw std::invalid_argument(fmt::format("--cfl {} gives the time step dt = cfl h / c0 = {:.6g} (h = {:.6g}, c0 = "
                                               "{:.6g}): not a usable step",
-                                              cfg_.run.cfl, dt, run_.scene.h, run_.scene.c0));
+                                              cfg_.time.cfl, dt, run_.scene.h, run_.scene.c0));
     if (run_.finished())
       throw std::invalid_argument(fmt::format(
           "nothing to run: the run is at step {} (t c0 = {:.6g}), where --steps {} / --t-end {} end it", loop.clock.step,
-          run_.time_in_units(loop.clock.t), cfg_.run.max_steps, cfg_.run.t_end));
+          run_.time_in_units(loop.clock.t), cfg_.time.step_limit, cfg_.time.t_end));
     const double planned = run_.planned_steps();
     const long limit = cfg_.limits.max_steps;
     if (!(planned <= double(limit - loop.clock.step)))
       throw std::invalid_argument(fmt::format(
           "the settings imply {:.4g} steps ({}--t-end {} at dt = {:.4g} = --cfl {} h / c0{}), more than --max-steps {}; "
           "raise --max-steps, or run a larger --cfl, a smaller --t-end or fewer --steps",
-          planned, loop.clock.step > 0 ? fmt::format("from step {} to ", loop.clock.step) : "", cfg_.run.t_end, dt,
-          cfg_.run.cfl, run_.adaptive() ? "; an adaptive run takes at least as many" : "", limit));
+          planned, loop.clock.step > 0 ? fmt::format("from step {} to ", loop.clock.step) : "", cfg_.time.t_end, dt,
+          cfg_.time.cfl, run_.adaptive() ? "; an adaptive run takes at least as many" : "", limit));
     // The smallest step must move the clock by what it says: 1000 units of the clock's rounding
     // at the end of the run resolve it to 0.1 %.
     if (run_.adaptive() && std::isfinite(run_.t_end)) {
@@ -249,8 +249,8 @@ class RunCore : public RunObserver<Real, Dim>, public Persistent {
         throw std::invalid_argument(fmt::format(
             "--dt-min {} gives a smallest step of {:.3g} t c0, which the clock (a double) does not resolve at --t-end "
             "{}; it needs --dt-min at least {:.3g}",
-            options::format(cfg_.run.effective_dt_min()), run_.time_in_units(loop.control.dt_min()), cfg_.run.t_end,
-            cfg_.run.effective_dt_min() * floor / loop.control.dt_min()));
+            options::format(cfg_.time.effective_dt_min()), run_.time_in_units(loop.control.dt_min()), cfg_.time.t_end,
+            cfg_.time.effective_dt_min() * floor / loop.control.dt_min()));
     }
   }
 
@@ -258,7 +258,7 @@ class RunCore : public RunObserver<Real, Dim>, public Persistent {
   // What may help a run that diverged, for its scheme and settings.
   std::string divergence_hint() const {
     std::vector<std::string> h;
-    h.push_back(fmt::format("a smaller --cfl (now {})", cfg_.run.cfl));
+    h.push_back(fmt::format("a smaller --cfl (now {})", cfg_.time.cfl));
     if (run_.adaptive())
       h.push_back("a smaller --dt-min");
     else
@@ -391,7 +391,7 @@ class RunCore : public RunObserver<Real, Dim>, public Persistent {
       if (!run_.adaptive()) h.push_back("--dt-control adaptive");
       h.push_back("--allow-unconverged if a fixed iteration count is meant");
     } else {
-      h.push_back(fmt::format("a smaller --cfl (now {})", cfg_.run.cfl));
+      h.push_back(fmt::format("a smaller --cfl (now {})", cfg_.time.cfl));
       if (!is_implicit(cfg_.integrator.scheme)) h.push_back("an IMP scheme (--scheme imp-geometric)");
     }
     h.push_back("a larger --energy-bound if the drift is expected");

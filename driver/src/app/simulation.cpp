@@ -106,7 +106,7 @@ class Simulation final : public RunCore<Real, Dim>, public SteppedRun {
     if (closed_) throw std::invalid_argument("the run has ended (" + status_ + "): " + message_);
     if (Core::finished())
       throw std::invalid_argument(fmt::format("the run is at its end (step {}, t c0 = {:.6g}, --t-end {}, --steps {})",
-                                              steps(), time(), cfg_.run.t_end, cfg_.run.max_steps));
+                                              steps(), time(), cfg_.time.t_end, cfg_.time.step_limit));
     Advance a = Advance::stepped;
     ended_on_failure([&] {
       if (step0_ < 0) step0_ = run_.loop->clock.step;

@@ -19,7 +19,7 @@ enum class DtControl { fixed, adaptive };
 struct RunControl {
   double cfl = 1.0;     // dt = cfl h / c0
   double t_end = 3.0;   // in the scene's time unit (length / c0)
-  long max_steps = -1;  // stop after this many steps (-1: run to t_end)
+  long step_limit = -1;  // --steps: stop after this many steps (-1: run to t_end)
   DtControl dt_control = DtControl::adaptive;
   double dt_min = -1;   // smallest step, in CFL units (-1: cfl / 64)
   int dt_grow_after = 4;
@@ -43,7 +43,7 @@ inline const options::Table<RunControl>& run_control_options() {
     t.push_back(options::number("t-end", &S::t_end, "end time in units of the scene's length / c0")
                     .require<double>([](double v) { return std::isfinite(v) && v > 0; }, "be a finite number > 0")
                     .restartable());
-    t.push_back(options::number("steps", &S::max_steps, "stop after this many steps (-1: run to --t-end)")
+    t.push_back(options::number("steps", &S::step_limit, "stop after this many steps (-1: run to --t-end)")
                     .require<long long>([](long long v) { return v == -1 || v >= 1; }, "be >= 1")
                     .restartable());
     t.push_back(options::choice("dt-control", &S::dt_control,
