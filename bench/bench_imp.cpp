@@ -64,14 +64,18 @@ void register_imp_benchmarks() {
       add("ImpIterations/real:double" + tail, [=](benchmark::State& s) { imp_iterations<double>(s, nx, k, threads); });
     }
   }
-  // Anderson at N = 1e5 (its overhead per iteration over the relaxed rows above).
-  for (int threads : {1, 2}) {
-    const std::string tail =
-        "/dim:2/nx:316/n:100000/k:" + std::to_string(k) + "/solver:anderson/omp:" + std::to_string(threads);
-    add("ImpIterations/real:float" + tail,
-        [=](benchmark::State& s) { imp_iterations<float>(s, 316, k, threads, "anderson"); });
-    add("ImpIterations/real:double" + tail,
-        [=](benchmark::State& s) { imp_iterations<double>(s, 316, k, threads, "anderson"); });
+  // Anderson at N = 1e5 (its overhead per iteration over the relaxed rows above), and at 1e4 for
+  // the instruction-count gate (callgrind makes an N = 1e5 step take minutes).
+  for (int nx : {100, 316}) {
+    const std::string n = nx == 100 ? "10000" : "100000";
+    for (int threads : {1, 2}) {
+      const std::string tail = "/dim:2/nx:" + std::to_string(nx) + "/n:" + n + "/k:" + std::to_string(k) +
+                               "/solver:anderson/omp:" + std::to_string(threads);
+      add("ImpIterations/real:float" + tail,
+          [=](benchmark::State& s) { imp_iterations<float>(s, nx, k, threads, "anderson"); });
+      add("ImpIterations/real:double" + tail,
+          [=](benchmark::State& s) { imp_iterations<double>(s, nx, k, threads, "anderson"); });
+    }
   }
   for (const std::string& scheme : scheme_names())
     add("Steps/scheme:" + scheme + "/real:double/dim:2/nx:100/omp:2",

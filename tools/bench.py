@@ -4,12 +4,17 @@
   bench.py run --out FILE.json [--filter REGEX] [--repetitions N] [--bench BINARY] [-- ARGS...]
   bench.py compare BASELINE.json NEW.json [--threshold 0.10] [--metric real_time|cpu_time|items_per_second|instructions]
   bench.py instructions --out FILE.json [--filter REGEX] [--iterations N] [--bench BINARY]
+  bench.py gate [--baseline FILE.json] [--threshold 0.01] [--out FILE.json] [--update]
+                                   instruction counts of a fixed set (the sweep per SIMD arch, IMP,
+                                   Anderson, preconditioned) against a committed baseline
   bench.py plot FILE.json --out DIR
   bench.py targets FILE.json [--baseline BASE.json]   the performance targets, met or not,
                                    fractions of the PeakFma rows, speed-ups over a baseline run
 
 compare exits 0 if no benchmark present in both files got worse by more than the threshold, 1 if
-one did, 2 on bad input (missing or malformed file, no common benchmark). See bench/README.md.
+one did, 2 on bad input (missing or malformed file, no common benchmark). gate exits 0 when every
+baseline benchmark was measured within the threshold, 1 otherwise, 2 on bad input; --update
+writes the measurement as the new baseline. See bench/README.md.
 """
 import argparse
 import os
@@ -48,6 +53,37 @@ def cmd_instructions(a):
     for row in doc["benchmarks"]:
         print(f"{row['name']}: {row['instructions']:.6g} instructions / iteration")
     print(f"{len(doc['benchmarks'])} results -> {a.out}")
+    return bench.OK
+
+
+def cmd_gate(a):
+    base, rows, failures = None, [], []
+    if not os.path.exists(a.baseline) and not a.update:
+        raise bench.BenchError(f"{a.baseline}: no such file (take one with `{bench.GATE_UPDATE_COMMAND}`)")
+    if os.path.exists(a.baseline):
+        base = bench.load_results(a.baseline)
+    if a.measurement:
+        new = bench.load_results(a.measurement)
+    else:
+        new = bench.gate_measure(a.bench, a.per_arch, a.once, a.iterations, a.jobs)
+    if a.out:
+        bench.write_json_atomic(a.out, new)
+    if base is not None:
+        rows, failures = bench.gate_check(base, new, a.threshold)
+        if rows:
+            print(bench.format_table(rows, "instructions", a.threshold))
+    if a.update:
+        bench.write_json_atomic(a.baseline, new)
+        print(f"baseline re-taken: {len(new['benchmarks'])} benchmarks -> {a.baseline}")
+        return bench.OK
+    if failures:
+        print(f"FAIL: the instruction-count gate ({100 * a.threshold:g}% against {a.baseline}):")
+        for message in failures:
+            print(f"  {message}")
+        print(f"If the change is meant to cost more, re-take the baseline with `{bench.GATE_UPDATE_COMMAND}` "
+              "and commit it with the change.")
+        return bench.REGRESSION
+    print(f"OK: {len(rows)} benchmarks within {100 * a.threshold:g}% of the baseline's instruction counts")
     return bench.OK
 
 
@@ -94,6 +130,23 @@ def main(argv=None):
                                   "offers, avx2+fma here, is used by default)")
     i.add_argument("--bench", default=bench.default_binary(), help="impsph_bench binary (default %(default)s)")
     i.set_defaults(fn=cmd_instructions)
+
+    g = sub.add_parser("gate", help="the CI gate: instruction counts of a fixed set against a baseline")
+    g.add_argument("--baseline", default=bench.GATE_BASELINE, help="baseline JSON (default %(default)s)")
+    g.add_argument("--threshold", type=float, default=bench.GATE_THRESHOLD,
+                   help="allowed relative increase of a count (default %(default)s)")
+    g.add_argument("--update", action="store_true", help="write the measurement as the new baseline")
+    g.add_argument("--out", help="also write the measurement here")
+    g.add_argument("--measurement", help="check this instruction-count JSON instead of measuring")
+    g.add_argument("--per-arch", default=bench.GATE_PER_ARCH,
+                   help="benchmarks counted on every SIMD arch valgrind runs (regex; default the sweeps)")
+    g.add_argument("--once", default=bench.GATE_ONCE,
+                   help="benchmarks counted on the first of them (regex; default IMP, Anderson, preconditioned)")
+    g.add_argument("--iterations", type=int, default=1, help="fixed iterations per benchmark (default 1)")
+    g.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
+                   help="callgrind runs at a time (default %(default)s; counts do not depend on it)")
+    g.add_argument("--bench", default=bench.default_binary(), help="impsph_bench binary (default %(default)s)")
+    g.set_defaults(fn=cmd_gate)
 
     pl = sub.add_parser("plot", help="PNG charts of a result file")
     pl.add_argument("file")

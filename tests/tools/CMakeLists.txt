@@ -25,3 +25,7 @@ add_test(NAME Tools.PythonOverhead COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOUR
 
 # The driver's folders include only folders below them (the order in docs/architecture.md).
 add_test(NAME Tools.Layers COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_layers.py)
+
+# The instruction-count gate's verdict (.ci/run) on synthetic baselines and measurements.
+add_test(NAME Tools.BenchGate COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_bench_gate.py)
+set_tests_properties(Tools.BenchGate PROPERTIES TIMEOUT 60)

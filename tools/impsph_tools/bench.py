@@ -387,6 +387,113 @@ def instructions(binary, out, filter_regex=None, iterations=2, simd=None, log=sy
 
 
 # ---------------------------------------------------------------------------------------------
+# The instruction-count gate (.ci/run): a fixed subset under callgrind against a committed baseline
+
+GATE_BASELINE = os.path.join(ROOT, "bench", "baseline", "instructions.json")
+GATE_THRESHOLD = 0.01
+GATE_UPDATE_COMMAND = "tools/bench.py gate --update"
+# Counted on every SIMD arch the CPU and valgrind both run: the sweeps.
+GATE_PER_ARCH = r"^GradDiv/path:simd/real:(float|double)/dim:2/hdx:2/n:10000/omp:1/|" \
+                r"^GradDiv/path:simd/real:float/dim:3/hdx:1\.3/n:10000/omp:1/"
+# Counted once, on the first of those arches: a relaxed IMP step, an Anderson step (k = 20
+# iterations each), a preconditioned step and the preconditioner's apply.
+GATE_ONCE = r"^ImpIterations/real:float/dim:2/nx:100/n:10000/k:20/(solver:anderson/)?omp:1/|" \
+            r"^ImpPreconditioned/real:double/dim:2/nx:100/n:10000/cfl:50/omp:1/|" \
+            r"^SchurApply/real:double/dim:2/hdx:2/n:10000/omp:1/"
+# The kernels' dispatch names (kernels/src/operators.cpp), best first.
+SIMD_ARCHES = ("avx512", "avx2+fma", "sse2")
+
+
+def arch_name(name, arch):
+    """The gate's row name: the benchmark's, tagged with the arch it dispatched to."""
+    return f"{name}/arch:{arch}"
+
+
+def countable_arches(binary, valgrind="valgrind", candidates=SIMD_ARCHES):
+    """(arches the binary starts with under valgrind, the others): valgrind hides what it cannot
+    run (AVX-512) from CPUID, so the kernels refuse that arch there."""
+    ok, skipped = [], []
+    for arch in candidates:
+        env = dict(os.environ, IMPSPH_SIMD=arch)
+        proc = subprocess.run([valgrind, "-q", "--tool=none", binary, "--benchmark_list_tests",
+                               "--benchmark_filter=^$"], env=env, stdout=subprocess.DEVNULL,
+                              stderr=subprocess.DEVNULL)
+        (ok if proc.returncode == 0 else skipped).append(arch)
+    return ok, skipped
+
+
+def gate_measure(binary, per_arch=GATE_PER_ARCH, once=GATE_ONCE, iterations=1, jobs=1, log=sys.stderr):
+    """Instruction counts of the gate's set: per_arch benchmarks on every countable arch, once
+    benchmarks on the first. Benchmark JSON whose names carry /arch:NAME."""
+    from concurrent.futures import ThreadPoolExecutor
+    if shutil.which("valgrind") is None:
+        raise BenchError("valgrind not found (apt-get install valgrind)")
+    _check_binary(binary)
+    if iterations < 1:
+        raise BenchError(f"iterations must be >= 1 (got {iterations})")
+    arches, skipped = countable_arches(binary)
+    if not arches:
+        arches = [None]  # not x86: the one arch the build has
+    for arch in skipped:
+        print(f"gate: {arch} not counted (valgrind cannot run it; the CPU may)", file=log)
+    jobs_list = []
+    for regex, run_on in ((per_arch, arches), (once, arches[:1])):
+        if not regex:
+            continue
+        names = list_benchmarks(binary, regex, iterations)
+        if not names:
+            raise BenchError(f"no benchmark matched {regex!r}")
+        jobs_list += [(name, arch) for arch in run_on for name in names]
+
+    def one(job):
+        name, arch = job
+        row, ctx = count_instructions(binary, name, iterations, simd=arch)
+        print(f"  {plain_name(name)} [{ctx.get('simd_arch', arch)}]: {row['instructions']:.6g}", file=log, flush=True)
+        row["name"] = row["run_name"] = arch_name(row.get("run_name", row["name"]), ctx.get("simd_arch", arch))
+        return row, ctx
+
+    print(f"gate: {len(jobs_list)} callgrind runs, {jobs} at a time", file=log, flush=True)
+    with ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
+        results = list(pool.map(one, jobs_list))
+    ctx = dict(results[-1][1])
+    ctx.pop("simd_arch", None)
+    ctx.update(machine_context())
+    ctx["instruction_counter"] = "valgrind --tool=callgrind (Ir, timed loop only, per iteration)"
+    ctx["valgrind_version"] = _output(["valgrind", "--version"])
+    ctx["fixed_iterations"] = iterations
+    ctx["gate_arches"] = [a for a in arches if a]
+    ctx["gate_arches_not_counted"] = skipped
+    return {"context": ctx, "benchmarks": [r for r, _ in results]}
+
+
+def gate_check(base_doc, new_doc, threshold=GATE_THRESHOLD):
+    """The gate's verdict on a measurement against the baseline. Returns (rows, failures): rows
+    as compare's; failures the messages, empty when the gate passes. Every baseline benchmark
+    must be measured and every measured one must be in the baseline: a renamed or dropped
+    benchmark must not pass silently."""
+    if threshold < 0:
+        raise BenchError(f"threshold must be >= 0 (got {threshold})")
+    base, new = representative_rows(base_doc), representative_rows(new_doc)
+    failures = []
+    common = [name for name in base if name in new]
+    try:
+        rows, regressions = compare(base_doc, new_doc, "instructions", threshold) if common else ([], [])
+    except BenchError:  # no common benchmark has a count: each is reported below
+        rows, regressions = [(name, None, None, None, "n/a") for name in common], []
+    for name in regressions:
+        failures.append(f"{name}: more than {100 * threshold:g}% more instructions than the baseline")
+    for name, _, _, _, status in rows:
+        if status == "n/a":
+            side = "baseline" if metric_value(base[name], "instructions") is None else "measurement"
+            failures.append(f"{name}: no instruction count in the {side}")
+    for name in sorted(set(base) - set(new)):
+        failures.append(f"{name}: in the baseline but not measured (renamed, removed, or its arch not countable here)")
+    for name in sorted(set(new) - set(base)):
+        failures.append(f"{name}: measured but not in the baseline")
+    return rows, failures
+
+
+# ---------------------------------------------------------------------------------------------
 # Plots
 
 
