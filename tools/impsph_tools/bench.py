@@ -320,7 +320,7 @@ def callgrind_total(path):
     return total
 
 
-def count_instructions(binary, name, iterations=2, workdir=None, valgrind="valgrind", simd=None):
+def count_instructions(binary, name, iterations=2, workdir=None, valgrind="valgrind", simd=None, env_extra=None):
     """Runs one benchmark under callgrind for a fixed number of iterations; returns its JSON row
     with "instructions" (per iteration, timed loop only: the benchmark zeroes the counters when
     the loop starts and dumps them when it ends, so set-up is not counted)."""
@@ -337,6 +337,7 @@ def count_instructions(binary, name, iterations=2, workdir=None, valgrind="valgr
         env["OMP_WAIT_POLICY"] = "PASSIVE"
         if simd:
             env["IMPSPH_SIMD"] = simd
+        env.update(env_extra or {})
         proc = subprocess.run(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         if proc.returncode != 0:
             raise BenchError(f"callgrind run of {name} failed ({proc.returncode}):\n{proc.stderr[-2000:]}")
@@ -423,8 +424,8 @@ def countable_arches(binary, valgrind="valgrind", candidates=SIMD_ARCHES):
 
 
 def gate_measure(binary, per_arch=GATE_PER_ARCH, once=GATE_ONCE, iterations=1, jobs=1, log=sys.stderr):
-    """Instruction counts of the gate's set: per_arch benchmarks on every countable arch, once
-    benchmarks on the first. Benchmark JSON whose names carry /arch:NAME."""
+    """Instruction counts of the gate's set (one-thread benchmarks): per_arch benchmarks on every
+    countable arch, once benchmarks on the first. Benchmark JSON whose names carry /arch:NAME."""
     from concurrent.futures import ThreadPoolExecutor
     if shutil.which("valgrind") is None:
         raise BenchError("valgrind not found (apt-get install valgrind)")
@@ -447,7 +448,10 @@ def gate_measure(binary, per_arch=GATE_PER_ARCH, once=GATE_ONCE, iterations=1, j
 
     def one(job):
         name, arch = job
-        row, ctx = count_instructions(binary, name, iterations, simd=arch)
+        # One thread from the start: a set-up on the default team leaves an idle OpenMP thread
+        # whose wake-ups and exit land in the counted region when callgrind runs in parallel
+        # (measured: sweep counts differing by up to 1e-4 between such runs).
+        row, ctx = count_instructions(binary, name, iterations, simd=arch, env_extra={"OMP_NUM_THREADS": "1"})
         print(f"  {plain_name(name)} [{ctx.get('simd_arch', arch)}]: {row['instructions']:.6g}", file=log, flush=True)
         row["name"] = row["run_name"] = arch_name(row.get("run_name", row["name"]), ctx.get("simd_arch", arch))
         return row, ctx
