@@ -457,8 +457,10 @@ def gate_measure(binary, per_arch=GATE_PER_ARCH, once=GATE_ONCE, iterations=1, j
         return row, ctx
 
     print(f"gate: {len(jobs_list)} callgrind runs, {jobs} at a time", file=log, flush=True)
+    wall0 = time.monotonic()
     with ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
         results = list(pool.map(one, jobs_list))
+    wall_s = time.monotonic() - wall0
     ctx = dict(results[-1][1])
     ctx.pop("simd_arch", None)
     ctx.update(machine_context())
@@ -467,6 +469,8 @@ def gate_measure(binary, per_arch=GATE_PER_ARCH, once=GATE_ONCE, iterations=1, j
     ctx["fixed_iterations"] = iterations
     ctx["gate_arches"] = [a for a in arches if a]
     ctx["gate_arches_not_counted"] = skipped
+    ctx["gate_jobs"] = jobs
+    ctx["wall_s"] = wall_s
     return {"context": ctx, "benchmarks": [r for r, _ in results]}
 
 
