@@ -445,6 +445,8 @@ def gate_measure(binary, per_arch=GATE_PER_ARCH, once=GATE_ONCE, iterations=1, j
         if not names:
             raise BenchError(f"no benchmark matched {regex!r}")
         jobs_list += [(name, arch) for arch in run_on for name in names]
+    if not jobs_list:
+        raise BenchError("the gate's set is empty (--per-arch and --once both '')")
 
     def one(job):
         name, arch = job
