@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include "model/eos.hpp"
 #include "run_support.hpp"
 
 namespace impsph {
@@ -15,7 +16,7 @@ using test::tight;
 template <class Real, int Dim>
 using ImpactRun = test::TestRun<Real, Dim>;
 
-class ByEos : public ::testing::TestWithParam<const char*> {
+class ByEos : public ::testing::TestWithParam<std::string> {
  protected:
   RunConfig tight_with_eos(const std::string& scheme) const {
     RunConfig c = tight(scheme);
@@ -50,8 +51,9 @@ TEST_P(ByEos, OldImpStateEnergyDepartsFromIntegrated) {
   EXPECT_LT(std::fabs(l.integrated() - l.E0) / l.E0, 1e-12);
 }
 
-INSTANTIATE_TEST_SUITE_P(Eos, ByEos, ::testing::Values("linear", "tait"),
-                         [](const ::testing::TestParamInfo<const char*>& info) { return std::string(info.param); });
+// Every EOS of the registry.
+INSTANTIATE_TEST_SUITE_P(Eos, ByEos, ::testing::ValuesIn(impsph::eos_names(impsph::Equations{})),
+                         [](const ::testing::TestParamInfo<std::string>& info) { return info.param; });
 
 // The paper's setting: CFL 10, 1600 relaxed iterations from alpha = 0.99. Relaxation only gets
 // residuals to ~1e-3 there, yet the new rule keeps the state energy within ~3e-4 (docs/solver.md);

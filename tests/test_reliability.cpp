@@ -20,6 +20,7 @@
 #include "app/assembly.hpp"
 #include "app/cli.hpp"
 #include "io/checkpoint.hpp"
+#include "model/eos.hpp"
 #include "io/output.hpp"
 #include "particles/neighbourhood.hpp"
 #include "run_impsph.hpp"
@@ -376,7 +377,7 @@ TEST(Options, EveryOptionSaysWhereItApplies) {
       for (auto relax : {impsph::Relaxation::fixed, impsph::Relaxation::automatic})
         for (auto control : {impsph::DtControl::adaptive, impsph::DtControl::fixed})
           for (const std::string& scene : impsph::scene_names())
-            for (const std::string eos : {"linear", "tait"})
+            for (const std::string& eos : impsph::eos_names(impsph::Equations{}))
               for (const long checkpoint_every : {0L, 10L}) {
                 impsph::RunConfig c;
                 c.integrator.scheme = scheme;

@@ -141,12 +141,13 @@ template const Passes<double, 3>& passes_for<double, 3>(IMPSPH_SIMD_ARCH);
 
 #define IMPSPH_MID_STATE_(REAL, DIM, EOS, RULE) \
   template const MidStatePass<REAL, DIM, EOS<REAL>, RULE>& mid_state_for<REAL, DIM, EOS<REAL>, RULE>(IMPSPH_SIMD_ARCH);
-#define IMPSPH_MID_STATES_(REAL, DIM)                                                                      \
-  IMPSPH_MID_STATE_(REAL, DIM, LinearEos, ArithmeticMidpoint) IMPSPH_MID_STATE_(REAL, DIM, LinearEos, GeometricMidpoint) \
-  IMPSPH_MID_STATE_(REAL, DIM, TaitEos, ArithmeticMidpoint) IMPSPH_MID_STATE_(REAL, DIM, TaitEos, GeometricMidpoint)
-IMPSPH_MID_STATES_(float, 2)
-IMPSPH_MID_STATES_(float, 3)
-IMPSPH_MID_STATES_(double, 2)
-IMPSPH_MID_STATES_(double, 3)
+// Every EOS of the registry (model/eos.hpp) with both mid-point rules, in both precisions and
+// dimensions.
+#define IMPSPH_MID_STATES_(EOS)                                                                     \
+  IMPSPH_MID_STATE_(float, 2, EOS, ArithmeticMidpoint) IMPSPH_MID_STATE_(float, 2, EOS, GeometricMidpoint)   \
+  IMPSPH_MID_STATE_(float, 3, EOS, ArithmeticMidpoint) IMPSPH_MID_STATE_(float, 3, EOS, GeometricMidpoint)   \
+  IMPSPH_MID_STATE_(double, 2, EOS, ArithmeticMidpoint) IMPSPH_MID_STATE_(double, 2, EOS, GeometricMidpoint) \
+  IMPSPH_MID_STATE_(double, 3, EOS, ArithmeticMidpoint) IMPSPH_MID_STATE_(double, 3, EOS, GeometricMidpoint)
+IMPSPH_EACH_EOS(IMPSPH_MID_STATES_)
 
 }  // namespace impsph::imp_passes

@@ -21,9 +21,18 @@ namespace impsph {
 
 template <template <class> class... E>
 struct EosList {};
+template <template <class> class... A, template <class> class... B>
+constexpr EosList<A..., B...> operator+(EosList<A...>, EosList<B...>) {
+  return {};
+}
 
-// The registry: one entry per EOS.
-using Equations = EosList<LinearEos, TaitEos>;
+// The registry: one entry per EOS (its header above). Everything else is made from it: the list
+// below (--eos, with_eos) and the explicit instantiations of the IMP's passes (imp_passes.cpp).
+#define IMPSPH_EACH_EOS(X) X(LinearEos) X(TaitEos)
+
+#define IMPSPH_EOS_LIST_ITEM_(E) EosList<E>{} +
+using Equations = decltype(IMPSPH_EACH_EOS(IMPSPH_EOS_LIST_ITEM_) EosList<>{});
+#undef IMPSPH_EOS_LIST_ITEM_
 
 template <template <class> class... E>
 std::vector<std::string> eos_names(EosList<E...>) {
