@@ -17,6 +17,7 @@ The IMP line "imp-geometric + anderson" is added when the impsph binary offers -
 """
 import argparse
 import os
+import shutil
 import sys
 import time
 
@@ -51,6 +52,12 @@ def cmd_impact(a):
                   f"integrated drift {s['drift_int']:+.3e}, worst residual {s['residual_worst']:.2e}, "
                   f"{s['sweeps']} sweeps ({per_t:.0f} per t c0), {s['wall_s']:.1f} s")
     files = impact.plot_impact(results, a.out, matplotlib_pyplot())
+    table = os.path.join(a.out, "impact.csv")
+    runs.write_csv(table, impact.CSV_HEADER, [[r[k] for k in impact.CSV_HEADER] for r in impact.summary_rows(results)])
+    files.append(table)
+    if a.docs:  # the figures and numbers the README shows
+        for f in files:
+            shutil.copy(f, os.path.join(a.docs, os.path.basename(f)))
     for f in files:
         print("wrote", f)
     print(f"wall time {time.monotonic() - t0:.0f} s")
@@ -275,6 +282,7 @@ def main(argv=None):
     s.add_argument("--threads", type=int, default=0, help="threads per run (default: the driver's)")
     s.add_argument("--preset", choices=sorted(impact.PRESETS),
                    help="aquagpusph: the paper's own runs (nx 400, h = 4 dx, Ma 0.01), paper panel only; minutes")
+    s.add_argument("--docs", help="also copy the figures and impact.csv here (docs/: what the README shows)")
     s.set_defaults(func=cmd_impact)
 
     s = sub.add_parser("cost", help="sweeps and wall time per t c0: defaults against the paper's relaxation")

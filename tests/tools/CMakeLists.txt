@@ -29,3 +29,6 @@ add_test(NAME Tools.Layers COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/
 # The instruction-count gate's verdict (.ci/run) on synthetic baselines and measurements.
 add_test(NAME Tools.BenchGate COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_bench_gate.py)
 set_tests_properties(Tools.BenchGate PROPERTIES TIMEOUT 60)
+
+# The README's numbers of the main job against docs/impact.csv.
+add_test(NAME Tools.ImpactNumbers COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_impact_numbers.py)

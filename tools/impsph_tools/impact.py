@@ -49,6 +49,28 @@ def energy_table(d):
     return runs.read_csv(os.path.join(d, "energy.csv"))
 
 
+# impact.csv: one row per panel and rule, what the README's "What it shows" cites.
+CSV_HEADER = ["panel", "scheme", "status", "steps", "rejected_steps", "sweeps", "cfl_mean", "drift_final",
+              "drift_max", "int_drift_max", "residual_worst"]
+
+
+def summary_rows(results):
+    """impact.csv's rows: drift_max is the signed state drift (E - E0) / E0 of largest size,
+    int_drift_max the largest |E_int - E0| / E0."""
+    rows = []
+    for panel, (_, per_scheme) in results.items():
+        for scheme, (d, _, s) in per_scheme.items():
+            e = energy_table(d)
+            e0 = e["E"][0]
+            state = [(v - e0) / e0 for v in e["E"]]
+            rows.append({"panel": panel, "scheme": scheme, "status": s["status"], "steps": s["steps"],
+                         "rejected_steps": s["rejected_steps"], "sweeps": s["sweeps"], "cfl_mean": s["cfl_mean"],
+                         "drift_final": state[-1], "drift_max": max(state, key=abs),
+                         "int_drift_max": max(abs(v - e0) / e0 for v in e["E_int"]),
+                         "residual_worst": s["residual_worst"]})
+    return rows
+
+
 def checks(results):
     """The converged panel's claims: [(text, holds)]."""
     if "converged" not in results:
