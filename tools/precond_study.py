@@ -2,7 +2,7 @@
 """The implicit step with and without the acoustic Schur-complement preconditioner.
 
   tools/precond_study.py [--impsph BUILD/driver/impsph] [--out docs/precond.csv] [--threads 2]
-                         [--readme README.md]
+                         [--readme docs/results.md]
 
 Runs the driver one case at a time (fixed steps, tolerance 1e-8, OMP_WAIT_POLICY=PASSIVE) and writes
 one CSV row per run with its work and accuracy: the normal impact at Ma 0.01 (nx 100, positions held
@@ -10,9 +10,9 @@ at the step start) across CFL numbers, unpreconditioned and preconditioned; the 
 at Ma 0.01 and 0.001 (positions held) against RK4, in the window where the pressure-only vortex
 holds (t U/L = 0.05 and 0.01); the preconditioned iterations at nx 64, 128 and 256; and mid-point
 positions on the normal impact at Ma 0.01 and 0.1 (3 steps each, the default 50 iterations).
-With --readme, the README's table between the markers <!-- precond:begin --> and
+With --readme, the table (docs/results.md) between the markers <!-- precond:begin --> and
 <!-- precond:end --> is rewritten from the CSV (tests/tools/test_precond_numbers.py checks that the
-README's table is the one this renders from docs/precond.csv). About 10 minutes on 2 cores.
+table is the one this renders from docs/precond.csv). About 10 minutes on 2 cores.
 """
 import argparse
 import csv

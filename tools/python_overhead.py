@@ -2,7 +2,7 @@
 """The cost of calling grad_div from Python against calling it from C++, on the same particles.
 
     tools/python_overhead.py run [--out docs/python_overhead.csv]    # measure (interleaved rounds)
-    tools/python_overhead.py readme [--write]                         # the README's table from the CSV
+    tools/python_overhead.py readme [--write]                         # docs/python.md's table from the CSV
 
 Each case (a jittered 2D lattice, h = 2 dx, skin 0.25 h, every thread OpenMP gives) is written to
 a file; build/python/grad_div_reference sorts it and times impsph::grad_div in C++, and this
@@ -130,7 +130,7 @@ def readme(args):
     if not args.write:
         sys.stdout.write(table)
         return
-    path = os.path.join(ROOT, "README.md")
+    path = os.path.join(ROOT, "docs", "python.md")
     text = open(path).read()
     a, b = text.index(BEGIN) + len(BEGIN), text.index(END)
     with open(path, "w") as f:
@@ -150,9 +150,9 @@ def main():
     r.add_argument("--module-dir", default=os.path.join(ROOT, "build", "python"))
     r.add_argument("--reference", default=os.path.join(ROOT, "build", "python", "grad_div_reference"))
     r.set_defaults(func=run)
-    m = sub.add_parser("readme", help="the README's table from the CSV")
+    m = sub.add_parser("readme", help="docs/python.md's table from the CSV")
     m.add_argument("--csv", default=CSV)
-    m.add_argument("--write", action="store_true", help="replace the table in README.md")
+    m.add_argument("--write", action="store_true", help="replace the table in docs/python.md")
     m.set_defaults(func=readme)
     args = ap.parse_args()
     args.func(args)

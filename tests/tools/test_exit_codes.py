@@ -1,4 +1,4 @@
-"""The README's exit-code table and its list of statuses match the code: every exit code of
+"""docs/running.md's exit-code table and its list of statuses match the code: every exit code of
 driver/src/app/exit_codes.hpp has a row, every row a code, and the statuses the driver writes
 (driver/src/app/simulation.cpp) are the table's plus "running"."""
 
@@ -15,9 +15,9 @@ def read(*path):
 
 
 def readme_table():
-    text = read("README.md")
+    text = read("docs", "running.md")
     block = re.search(r"<!-- exit-codes:begin -->(.*?)<!-- exit-codes:end -->", text, re.S)
-    assert block, "README.md has no exit-codes block"
+    assert block, "docs/running.md has no exit-codes block"
     rows = {}
     for line in block.group(1).splitlines():
         m = re.match(r"\|\s*(\d+)\s*\|\s*`([a-z]+)`\s*\|", line)
@@ -41,7 +41,7 @@ class ExitCodes(unittest.TestCase):
         self.assertEqual(initial, "running")
         self.assertEqual(written | {initial}, set(readme_table().values()) | {"running"})
         # The summary's own list names "running" and points at the table.
-        self.assertIn("`status` (`running`, or one of the exit table's below)", read("README.md"))
+        self.assertIn("`status` (`running`, or one of the exit table's below)", read("docs", "running.md"))
 
 
 if __name__ == "__main__":

@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""The README's preconditioner table is the one tools/precond_study.py renders from docs/precond.csv,
+"""docs/results.md's preconditioner table is the one tools/precond_study.py renders from docs/precond.csv,
 and docs/solver.md's numbers for it come from the same file (a number that does not match fails)."""
 import importlib.util
 import os
@@ -17,7 +17,7 @@ class PrecondNumbers(unittest.TestCase):
         self.rows = study.read(os.path.join(ROOT, "docs", "precond.csv"))
 
     def test_readme_table_is_rendered_from_the_data(self):
-        with open(os.path.join(ROOT, "README.md")) as f:
+        with open(os.path.join(ROOT, "docs", "results.md")) as f:
             text = f.read()
         a, b = text.index(study.BEGIN) + len(study.BEGIN), text.index(study.END)
         self.assertEqual(text[a:b].strip(), study.readme_table(self.rows).strip())

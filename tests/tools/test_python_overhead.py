@@ -1,6 +1,6 @@
 #!/usr/bin/python3
-"""The README's Python overhead table is the one tools/python_overhead.py renders from
-docs/python_overhead.csv, and the README's sentences quote that file."""
+"""docs/python.md's overhead table is the one tools/python_overhead.py renders from
+docs/python_overhead.csv, and its sentences quote that file."""
 import importlib.util
 import os
 import re
@@ -15,7 +15,7 @@ spec.loader.exec_module(tool)
 class PythonOverheadNumbers(unittest.TestCase):
     def setUp(self):
         self.rows = tool.read()
-        with open(os.path.join(ROOT, "README.md")) as f:
+        with open(os.path.join(ROOT, "docs", "python.md")) as f:
             self.text = f.read()
 
     def test_readme_table_is_rendered_from_the_data(self):
@@ -27,9 +27,7 @@ class PythonOverheadNumbers(unittest.TestCase):
 
     def test_section_quotes_the_data(self):
         # Every "N %" and "N us" in the Python section outside the table is a value of the CSV.
-        section = self.text[self.text.index("## Python"):]
-        section = section[:section.index("\n## ", 1)] if "\n## " in section[1:] else section
-        section = section.replace(self.text[self.text.index(tool.BEGIN):self.text.index(tool.END)], "")
+        section = self.text.replace(self.text[self.text.index(tool.BEGIN):self.text.index(tool.END)], "")
         values = {v for r in self.rows for v in (r["overhead_pct"], r["cpp_us"], r["python_us"])}
         values |= {f"{float(r['python_us']) - float(r['cpp_us']):.1f}" for r in self.rows}
         quoted = re.findall(r"(-?\d+\.\d+) (?:%|us)\b", section)

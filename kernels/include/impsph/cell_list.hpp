@@ -66,7 +66,7 @@ struct CellListOptions {
   Real radius = 0;         // interaction radius: the kernel support 2h
   Real skin = 0;           // extra search radius for positions that move after sort()
   // k: cell edge (radius + skin) / k, stencil of 2k + 1 cells per axis. k = 1 measures fastest
-  // for the SIMD sweep (longer contiguous runs outweigh the extra candidates; see README).
+  // for the SIMD sweep (longer contiguous runs outweigh the extra candidates; see bench/README.md).
   int cells_per_radius = 1;
   std::array<Boundary, Dim> boundary{};  // open on every axis by default
   std::array<Real, Dim> lo{}, hi{};      // the box of periodic and bounded axes
