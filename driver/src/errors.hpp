@@ -2,6 +2,7 @@
 // The driver's own error types, in a leaf header every layer may include: a failure on one rank
 // is raised on all by its kind (parallel/collective.hpp), without that layer including the ones
 // that throw it. (NonFinitePosition is the kernels' own: impsph/cell_list.hpp.)
+#include <exception>
 #include <new>
 #include <stdexcept>
 #include <string>
@@ -24,5 +25,12 @@ class OutOfMemory : public std::bad_alloc {
  private:
   std::string what_;
 };
+
+// What an exception says to the user: a plain std::bad_alloc (whose what() is "std::bad_alloc")
+// as "out of memory"; an OutOfMemory names what needed the memory.
+inline std::string failure_text(const std::exception& e) {
+  const std::string what = e.what();
+  return what == "std::bad_alloc" ? "out of memory" : what;
+}
 
 }  // namespace impsph

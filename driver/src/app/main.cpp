@@ -14,6 +14,7 @@
 #include "app/cli.hpp"
 #include "app/exit_codes.hpp"
 #include "app/simulation.hpp"
+#include "errors.hpp"
 #include "impsph/operators.hpp"
 #include "parallel/communicator.hpp"
 
@@ -45,13 +46,8 @@ int run_command(int argc, char** argv) {
   } catch (const std::invalid_argument& e) {
     report(e.what());
     return exit_code::bad_input;
-  } catch (const std::bad_alloc& e) {
-    // OutOfMemory names what needed the memory; a plain std::bad_alloc does not.
-    const std::string what = e.what();
-    report(what == "std::bad_alloc" ? "out of memory" : what);
-    return exit_code::failure;
   } catch (const std::exception& e) {
-    report(e.what());
+    report(failure_text(e));
     return exit_code::failure;
   }
   return exit_code::failure;

@@ -300,7 +300,7 @@ class RunCore : public RunObserver<Real, Dim>, public Persistent {
                         {"steps", steps},
                         {"sweeps", st.sweeps},
                         {"wall_s", wall},
-                        {"drift_state", (l.now.total() - l.E0) / es},
+                        {"drift_state", state_drift()},
                         {"drift_int", (l.integrated() - l.E0) / es},
                         {"max_state_vs_int", l.max_state_vs_int},
                         {"status", status_},

@@ -31,9 +31,8 @@ namespace {
 // snapshots have a piece per rank, every rank writes its own particles into the checkpoint. A stop request
 // on any rank stops all at the same iteration; a failure of one rank's files is raised on all.
 //
-// Status in summary.json: "running" from before the first step, then the run's end: "ok" (it did
-// what was asked), "diverged" (exit 3), "interrupted" (130), "failed" (1, or 2 for input found
-// bad only once the directory was the run's). A run killed without a chance to write (kill -9)
+// Status in summary.json: "running" from before the first step, then the run's end (RunCore: ok,
+// suspect, diverged, interrupted, failed). A run killed without a chance to write (kill -9)
 // leaves "running" with its pid.
 template <class Real, int Dim>
 class Simulation final : public RunCore<Real, Dim>, public SteppedRun {
@@ -66,8 +65,6 @@ class Simulation final : public RunCore<Real, Dim>, public SteppedRun {
       loop_until_done();
     } catch (const std::invalid_argument& e) {
       fail_or_abort(exit_code::bad_input, e);
-    } catch (const std::bad_alloc& e) {
-      fail_or_abort(exit_code::failure, e, std::string(e.what()) == "std::bad_alloc" ? "out of memory" : e.what());
     } catch (const std::exception& e) {
       fail_or_abort(exit_code::failure, e);
     }
@@ -174,9 +171,8 @@ class Simulation final : public RunCore<Real, Dim>, public SteppedRun {
     try {
       f();
     } catch (const std::exception& e) {
-      const std::string what = e.what();
       fail(dynamic_cast<const std::invalid_argument*>(&e) ? exit_code::bad_input : exit_code::failure,
-           what == "std::bad_alloc" ? "out of memory" : what);
+           failure_text(e));
       finish();
       throw;
     }
@@ -184,8 +180,8 @@ class Simulation final : public RunCore<Real, Dim>, public SteppedRun {
 
   // An error of this rank alone, distributed, cannot wait for the others (they may be in a
   // collective): it ends the whole job. Agreed errors and a single rank end the run normally.
-  void fail_or_abort(int code, const std::exception& e, const std::string& what = "") {
-    const std::string message = what.empty() ? e.what() : what;
+  void fail_or_abort(int code, const std::exception& e) {
+    const std::string message = failure_text(e);
     if (comm().distributed() && !is_agreed(e)) {
       std::fprintf(stderr, "impsph: rank %d: %s\n", comm().rank(), message.c_str());
       abort_all(code);
@@ -296,7 +292,7 @@ class Simulation final : public RunCore<Real, Dim>, public SteppedRun {
     const long total = run_.total_steps();
     std::fprintf(stderr, "impsph: step %ld/%ld  t c0 %.3f  residual %.2e  drift %+.3e  %.3g steps/s  %.0f s left\n",
                  loop.clock.step, total, run_.time_in_units(loop.clock.t), loop.stats.worst_residual,
-                 (loop.ledger.now.total() - loop.ledger.E0) / loop.ledger.energy_scale(), rate,
+                 state_drift(), rate,
                  double(total - loop.clock.step) / rate);
   }
 
@@ -382,22 +378,22 @@ std::vector<std::string> check_run(const RunConfig& cfg, const std::vector<std::
   // touched (the arch is otherwise first asked for when summary.json is written).
   simd_arch();
   std::vector<std::string> warnings;
-  if (cfg.machine.threads > machine_cores()) {
-    warnings.push_back(fmt::format("--threads {} is more than the {} cores of this machine: the threads share them "
-                                   "and every sweep waits for the slowest",
-                                   cfg.machine.threads, machine_cores()));
-    std::fprintf(stderr, "impsph: warning: %s\n", warnings.back().c_str());
-  }
+  const auto warn = [&](std::string w) {
+    std::fprintf(stderr, "impsph: warning: %s\n", w.c_str());
+    warnings.push_back(std::move(w));
+  };
+  if (cfg.machine.threads > machine_cores())
+    warn(fmt::format("--threads {} is more than the {} cores of this machine: the threads share them and every sweep "
+                     "waits for the slowest",
+                     cfg.machine.threads, machine_cores()));
   // The residual is in units of rho0 and c0: a tolerance that is not small against the flow's
   // own density perturbation leaves a fixed-point error of the order of the flow (at Ma 1e-7 and
   // the default --tol the state energy drifts by 10 % in 20 steps).
   const double perturbation = make_scene(cfg.scene).perturbation;
-  if (is_implicit(cfg.integrator.scheme) && cfg.integrator.tol > 1e-2 * perturbation) {
-    warnings.push_back(fmt::format("--tol {} is not small against the flow's density perturbation ({:.3g} rho0): the "
-                                   "fixed point's error is a sizeable part of the flow; use --tol {:.1g} or less",
-                                   cfg.integrator.tol, perturbation, 1e-2 * perturbation));
-    std::fprintf(stderr, "impsph: warning: %s\n", warnings.back().c_str());
-  }
+  if (is_implicit(cfg.integrator.scheme) && cfg.integrator.tol > 1e-2 * perturbation)
+    warn(fmt::format("--tol {} is not small against the flow's density perturbation ({:.3g} rho0): the fixed point's "
+                     "error is a sizeable part of the flow; use --tol {:.1g} or less",
+                     cfg.integrator.tol, perturbation, 1e-2 * perturbation));
   if (cfg.machine.threads > 0) omp_set_num_threads(cfg.machine.threads);
   return warnings;
 }

@@ -26,15 +26,6 @@ std::uint32_t crc_of(std::uint32_t crc, const void* data, std::size_t n) {
   return n ? std::uint32_t(crc32_z(crc, static_cast<const Bytef*>(data), n)) : crc;
 }
 
-std::uint64_t fnv1a(std::uint64_t h, const char* data, std::size_t n) {
-  for (std::size_t i = 0; i < n; ++i) {
-    h ^= static_cast<unsigned char>(data[i]);
-    h *= 1099511628211ull;
-  }
-  return h;
-}
-constexpr std::uint64_t fnv_basis = 1469598103934665603ull;
-
 template <class T>
 void put(std::string& out, T v) {
   out.append(reinterpret_cast<const char*>(&v), sizeof v);
@@ -319,11 +310,11 @@ void CheckpointReader::open_v4(std::uint64_t size) {
   // The checksum, streamed by rank 0 (the other ranks make the same collective calls, of 0 bytes).
   const bool root = comm_->root();
   std::string buf;
-  std::uint64_t hash = fnv_basis, check = 0;
+  std::uint64_t hash = fnv1a_basis, check = 0;
   for (std::uint64_t k = 0; k < end; k += chunk) {
     buf.resize(root ? std::size_t(std::min<std::uint64_t>(chunk, end - k)) : 0);
     read_at(k, buf.data(), buf.size());
-    hash = fnv1a(hash, buf.data(), buf.size());
+    hash = fnv1a(buf.data(), buf.size(), hash);
   }
   read_at(end, &check, root ? 8 : 0);
   Failure bad;

@@ -110,8 +110,9 @@ void prune_checkpoints(const std::filesystem::path& dir, long step, long keep);
 // directory continues from step: what came after it belongs to the abandoned continuation).
 void remove_files_after(const std::filesystem::path& dir, long step);
 
-// FNV-1a, 64 bits, continued from h.
-std::uint64_t fnv1a(const char* data, std::size_t n, std::uint64_t h = 1469598103934665603ull);
+// FNV-1a, 64 bits, continued from h (fnv1a_basis: from the start).
+inline constexpr std::uint64_t fnv1a_basis = 1469598103934665603ull;
+std::uint64_t fnv1a(const char* data, std::size_t n, std::uint64_t h = fnv1a_basis);
 
 // A file that grows by appending: a header, rows, and an optional fixed footer that stays last
 // (particles.pvd's closing tags). Rows are buffered and written by flush(), so the cost of a

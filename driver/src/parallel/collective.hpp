@@ -42,8 +42,7 @@ Failure capture_failure(F&& f) {
   } catch (const std::domain_error& e) {
     return {failure_kind::domain_error, e.what()};
   } catch (const std::bad_alloc& e) {
-    const std::string w = e.what();
-    return {failure_kind::out_of_memory, w == "std::bad_alloc" ? "out of memory" : w};
+    return {failure_kind::out_of_memory, failure_text(e)};
   } catch (const std::exception& e) {
     return {failure_kind::runtime, e.what()};
   }
