@@ -2,18 +2,17 @@
 check finds an include that goes up, a folder the order does not list, and a root file that
 includes a folder."""
 
-import importlib.util
 import os
 import subprocess
 import sys
 import tempfile
 import unittest
 
+import tool_script
+
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 SCRIPT = os.path.join(ROOT, "tools", "check_layers.py")
-spec = importlib.util.spec_from_file_location("check_layers", SCRIPT)
-check_layers = importlib.util.module_from_spec(spec)
-spec.loader.exec_module(check_layers)
+check_layers = tool_script.load("check_layers")
 
 
 def tree(files):

@@ -1,15 +1,14 @@
 #!/usr/bin/python3
 """docs/results.md's preconditioner table is the one tools/precond_study.py renders from docs/precond.csv,
 and docs/solver.md's numbers for it come from the same file (a number that does not match fails)."""
-import importlib.util
 import os
 import re
 import unittest
 
+import tool_script
+
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-spec = importlib.util.spec_from_file_location("precond_study", os.path.join(ROOT, "tools", "precond_study.py"))
-study = importlib.util.module_from_spec(spec)
-spec.loader.exec_module(study)
+study = tool_script.load("precond_study")
 
 
 class PrecondNumbers(unittest.TestCase):

@@ -1,15 +1,14 @@
 #!/usr/bin/python3
 """docs/python.md's overhead table is the one tools/python_overhead.py renders from
 docs/python_overhead.csv, and its sentences quote that file."""
-import importlib.util
 import os
 import re
 import unittest
 
+import tool_script
+
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-spec = importlib.util.spec_from_file_location("python_overhead", os.path.join(ROOT, "tools", "python_overhead.py"))
-tool = importlib.util.module_from_spec(spec)
-spec.loader.exec_module(tool)
+tool = tool_script.load("python_overhead")
 
 
 class PythonOverheadNumbers(unittest.TestCase):
