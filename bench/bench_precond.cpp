@@ -39,7 +39,7 @@ struct SchurCase {
     state.theta = 25 * double(kernel.h);
     state.spacing = 1.0 / nx;
     pairs = neighbour_pairs<double, 2>(cells, x, P.n_owned(), double(kernel.support));
-    pc.setup(state, pairs, kernel);
+    pc.setup(state, NeighbourPairs<2>(pairs), kernel);
   }
   ParticleArrays<double, 2> P;
   WendlandC2<double, 2> kernel;
@@ -65,8 +65,12 @@ SchurCase& schur_case(int nx) {
 void schur_pairs(benchmark::State& state, int nx, int threads) {
   set_threads(threads);
   SchurCase& c = schur_case(nx);
+  NeighbourPairs<2> out;  // refilled, as the driver's buffer is
   InstructionRegion region;
-  for (auto _ : state) benchmark::DoNotOptimize(neighbour_pairs<double, 2>(c.cells, c.x, c.P.n_owned(), double(c.kernel.support)));
+  for (auto _ : state) {
+    neighbour_pairs<double, 2>(c.cells, c.x, c.P.n_owned(), double(c.kernel.support), out);
+    benchmark::DoNotOptimize(out.j.data());
+  }
   state.counters["particles"] = double(c.P.n_owned());
   state.counters["pairs_per_particle"] = double(c.pairs.j.size()) / double(c.P.n_owned());
 }
@@ -74,12 +78,13 @@ void schur_pairs(benchmark::State& state, int nx, int threads) {
 void schur_setup(benchmark::State& state, int nx, int threads) {
   set_threads(threads);
   SchurCase& c = schur_case(nx);
+  NeighbourPairs<2> pairs;
   InstructionRegion region;
   for (auto _ : state) {
-    state.PauseTiming();  // the driver hands its fresh pair list over; here it is copied
-    NeighbourPairs<2> pairs = c.pairs;
+    state.PauseTiming();  // the driver hands its refilled pair list over; here it is copied
+    pairs = c.pairs;
     state.ResumeTiming();
-    c.pc.setup(c.state, std::move(pairs), c.kernel);
+    c.pc.setup(c.state, pairs, c.kernel);
   }
   state.counters["particles"] = double(c.P.n_owned());
   state.counters["coarse_size"] = double(c.pc.coarse_size());

@@ -174,7 +174,8 @@ class ImpIntegrator final : public Integrator<typename M::real_type, M::dim> {
       s.theta = 0.5 * dt;
       s.spacing = std::pow(volume / double(n), 1.0 / Dim);
       try {
-        schur_->setup(s, nb_.pairs(s.x, n), model_.kernel);
+        nb_.pairs(s.x, n, schur_pairs_);
+        schur_->setup(s, schur_pairs_, model_.kernel);
       } catch (const std::domain_error& e) {
         throw Diverged(e.what());
       }
@@ -282,6 +283,7 @@ class ImpIntegrator final : public Integrator<typename M::real_type, M::dim> {
   FieldId d_, d_star_, rho_mid_, p_mid_, vol_, resid_, div_;
   std::unique_ptr<FixedPointSolver<Real>> solver_;
   std::unique_ptr<AcousticSchur<Real, Dim>> schur_;
+  NeighbourPairs<Dim> schur_pairs_;  // the pair list's buffers, refilled at each set-up
   long step_index_ = 0, schur_step_ = -1, schur_sorts_ = -1;
   double evaluations_s_ = 0;
   ResidualStats last_;

@@ -57,11 +57,11 @@ struct NeighbourPairs {
 // a cell list that has sorted them (each within skin/2 of where it was sorted): for operators
 // that are assembled rather than swept (the implicit step's preconditioner). Each particle's list
 // is in candidate order, whatever the thread count.
+// Into out, whose buffers are reused.
 template <class Real, int Dim>
-NeighbourPairs<Dim> neighbour_pairs(const CellList<Real, Dim>& cells, const std::array<const Real*, Dim>& x,
-                                    std::size_t n, double radius) {
+void neighbour_pairs(const CellList<Real, Dim>& cells, const std::array<const Real*, Dim>& x, std::size_t n,
+                     double radius, NeighbourPairs<Dim>& out) {
   if (n >= std::size_t(UINT32_MAX)) throw std::length_error("too many particles for a pair list");
-  NeighbourPairs<Dim> out;
   out.start.assign(n + 1, 0);
   const double r2max = radius * radius;
   const long long ncells = (long long)cells.num_cells();
@@ -104,6 +104,13 @@ NeighbourPairs<Dim> neighbour_pairs(const CellList<Real, Dim>& cells, const std:
       }
     }
   }
+}
+
+template <class Real, int Dim>
+NeighbourPairs<Dim> neighbour_pairs(const CellList<Real, Dim>& cells, const std::array<const Real*, Dim>& x,
+                                    std::size_t n, double radius) {
+  NeighbourPairs<Dim> out;
+  neighbour_pairs<Real, Dim>(cells, x, n, radius, out);
   return out;
 }
 
@@ -211,6 +218,9 @@ class Neighbourhood {
   // sort must have seen (neighbour_pairs above).
   NeighbourPairs<Dim> pairs(const std::array<const Real*, Dim>& x, std::size_t n) const {
     return neighbour_pairs<Real, Dim>(*cells_, x, n, double(options_.radius));
+  }
+  void pairs(const std::array<const Real*, Dim>& x, std::size_t n, NeighbourPairs<Dim>& out) const {
+    neighbour_pairs<Real, Dim>(*cells_, x, n, double(options_.radius), out);
   }
 
  private:

@@ -126,9 +126,14 @@ struct AcousticSchur<Real, Dim>::Impl {
     std::vector<std::size_t> seg_begin, seg_end;  // entries of the segment
   };
 
-  // The set-up runs every step: its buffers (r, key) keep their memory from one to the next.
+  // The set-up runs every step: its buffers keep their memory from one step to the next (a fresh
+  // allocation of this size is a fresh mapping, and its page faults cost as much as the sorts).
   RowSegments line_segments, aggregate_segments;
-  std::vector<std::uint64_t> column_key;
+  std::vector<std::uint32_t> ordinal;
+  std::vector<std::array<double, Dim>> seg_sum;
+  std::vector<std::size_t> row_seg_start, row_seg, fill;
+  std::vector<std::vector<std::pair<std::uint32_t, double>>> coarse_rows;
+  std::vector<Eigen::Triplet<double>> triplets;
 
   void segments(const Groups& groups, RowSegments& r) {
     r.row_start.resize(n + 1);
@@ -138,26 +143,26 @@ struct AcousticSchur<Real, Dim>::Impl {
     r.group.resize(ne);
     r.rank.resize(ne);
     r.value.resize(ne);
-    // (group, rank) as one key, unique per particle: a row sorts its own (key, entry) pairs.
-    column_key.resize(n);
-    for (std::size_t i = 0; i < n; ++i)
-      column_key[i] = (std::uint64_t(groups.group_of[i]) << 32) | std::uint64_t(groups.pos[i]);
+    // A particle's place in the groups' order (group, then rank): sorting a row's entries by it
+    // orders them by (group, rank). Each sorts as one integer with its entry index below it.
+    ordinal.resize(n);
+    for (std::size_t i = 0; i < n; ++i) ordinal[i] = std::uint32_t(groups.start[groups.group_of[i]] + groups.pos[i]);
     const long long nn = (long long)n;
 #pragma omp parallel
     {
-      std::vector<std::pair<std::uint64_t, std::uint32_t>> order;  // key, pair index (0: the diagonal)
+      std::vector<std::uint64_t> order;  // ordinal << 32 | pair index (0: the diagonal)
 #pragma omp for schedule(static)
       for (long long l = 0; l < nn; ++l) {
         const std::size_t ll = std::size_t(l), first = start[ll], count = start[ll + 1] - first;
         order.resize(count + 1);
-        order[0] = {column_key[ll], 0};
-        for (std::size_t p = 0; p < count; ++p) order[p + 1] = {column_key[nbr[first + p]], std::uint32_t(p + 1)};
-        std::sort(order.begin(), order.end(),
-                  [](const auto& a, const auto& b) { return a.first < b.first; });
+        order[0] = std::uint64_t(ordinal[ll]) << 32;
+        for (std::size_t p = 0; p < count; ++p) order[p + 1] = (std::uint64_t(ordinal[nbr[first + p]]) << 32) | (p + 1);
+        std::sort(order.begin(), order.end());
         std::size_t e = r.row_start[ll];
-        for (const auto& [key, q] : order) {
-          r.group[e] = std::uint32_t(key >> 32);
-          r.rank[e] = std::uint32_t(key);
+        for (const std::uint64_t key : order) {
+          const std::uint32_t q = std::uint32_t(key), column = q == 0 ? std::uint32_t(ll) : nbr[first + q - 1];
+          r.group[e] = groups.group_of[column];
+          r.rank[e] = groups.pos[column];
           r.value[e++] = q == 0 ? gd[ll] : g[first + q - 1];
         }
       }
@@ -172,7 +177,7 @@ struct AcousticSchur<Real, Dim>::Impl {
     r.seg_row.resize(ns);
     r.seg_begin.resize(ns);
     r.seg_end.resize(ns);
-    std::vector<std::size_t> fill(r.seg_start.begin(), r.seg_start.end() - 1);
+    fill.assign(r.seg_start.begin(), r.seg_start.end() - 1);
     for (std::size_t l = 0; l < n; ++l)
       for (std::size_t e = r.row_start[l]; e < r.row_start[l + 1];) {
         std::size_t f = e;
@@ -196,7 +201,7 @@ struct AcousticSchur<Real, Dim>::Impl {
   void build_lines(int axis) {
     const Groups& L = lines[std::size_t(axis)];
     std::vector<BandCholesky>& B = blocks[std::size_t(axis)];
-    B.assign(L.count(), BandCholesky{});
+    B.resize(L.count());
     RowSegments& r = line_segments;
     segments(L, r);
     const long long count = (long long)L.count();
@@ -233,7 +238,7 @@ struct AcousticSchur<Real, Dim>::Impl {
     segments(A, r);
     const std::size_t na = A.count();
     // (G P)_la of every segment.
-    std::vector<std::array<double, Dim>> seg_sum(r.seg_row.size());
+    seg_sum.resize(r.seg_row.size());
     const long long ns = (long long)r.seg_row.size();
 #pragma omp parallel for schedule(static)
     for (long long q = 0; q < ns; ++q) {
@@ -243,15 +248,15 @@ struct AcousticSchur<Real, Dim>::Impl {
       seg_sum[std::size_t(q)] = s;
     }
     // Row l's segments, in entry order: the segment index of each (for the sum over b).
-    std::vector<std::size_t> row_seg_start(n + 1, 0), row_seg(r.seg_row.size());
+    row_seg_start.assign(n + 1, 0);
+    row_seg.resize(r.seg_row.size());
     for (std::size_t q = 0; q < r.seg_row.size(); ++q) ++row_seg_start[r.seg_row[q] + 1];
     for (std::size_t l = 0; l < n; ++l) row_seg_start[l + 1] += row_seg_start[l];
-    {
-      std::vector<std::size_t> fill(row_seg_start.begin(), row_seg_start.end() - 1);
-      for (std::size_t a = 0; a < na; ++a)
-        for (std::size_t q = r.seg_start[a]; q < r.seg_start[a + 1]; ++q) row_seg[fill[r.seg_row[q]]++] = q;
-    }
-    std::vector<std::vector<std::pair<std::uint32_t, double>>> row_of(na);
+    fill.assign(row_seg_start.begin(), row_seg_start.end() - 1);
+    for (std::size_t a = 0; a < na; ++a)
+      for (std::size_t q = r.seg_start[a]; q < r.seg_start[a + 1]; ++q) row_seg[fill[r.seg_row[q]]++] = q;
+    std::vector<std::vector<std::pair<std::uint32_t, double>>>& row_of = coarse_rows;
+    row_of.resize(na);
     const double t2 = theta * theta;
     const long long count = (long long)na;
 #pragma omp parallel
@@ -278,6 +283,7 @@ struct AcousticSchur<Real, Dim>::Impl {
           }
         }
         auto& out = row_of[std::size_t(a)];
+        out.clear();
         std::sort(touched.begin(), touched.end());
         for (const std::uint32_t b : touched) {
           out.push_back({b, acc[b]});
@@ -285,7 +291,8 @@ struct AcousticSchur<Real, Dim>::Impl {
         }
       }
     }
-    std::vector<Eigen::Triplet<double>> t;
+    std::vector<Eigen::Triplet<double>>& t = triplets;
+    t.clear();
     for (std::size_t a = 0; a < na; ++a)
       for (const auto& [b, v] : row_of[a]) t.emplace_back(int(a), int(b), v);
     const Eigen::Index size = Eigen::Index(na);
@@ -403,7 +410,7 @@ std::size_t AcousticSchur<Real, Dim>::coarse_size() const {
 }
 
 template <class Real, int Dim>
-void AcousticSchur<Real, Dim>::assemble(const SchurState<Real, Dim>& s, NeighbourPairs<Dim>&& pairs,
+void AcousticSchur<Real, Dim>::assemble(const SchurState<Real, Dim>& s, NeighbourPairs<Dim>& pairs,
                                         const std::vector<double>& factor) {
   Impl& m = *impl_;
   const std::size_t n = s.n;
@@ -428,8 +435,8 @@ void AcousticSchur<Real, Dim>::assemble(const SchurState<Real, Dim>& s, Neighbou
     m.inv_c2[i] = 1.0 / c2;
     m.mass_diag[i] = m.vol[i] / (rho * c2);
   }
-  m.start = std::move(pairs.start);
-  m.nbr = std::move(pairs.j);
+  std::swap(m.start, pairs.start);
+  std::swap(m.nbr, pairs.j);
   m.g.resize(m.nbr.size());
   m.gd.resize(n);
   const long long nn = (long long)n;

@@ -52,20 +52,25 @@ class AcousticSchur {
   AcousticSchur(const AcousticSchur&) = delete;
   AcousticSchur& operator=(const AcousticSchur&) = delete;
 
-  // grad_factor(r2): F with grad_i W_ij = F (r_i - r_j). The pair list is kept (pass a temporary
-  // to move it in). Throws std::domain_error when a factorisation fails (a c^2 or density that is
-  // not positive, or a singular block).
+  // grad_factor(r2): F with grad_i W_ij = F (r_i - r_j). The pair list is kept: pairs gets the
+  // previous one's buffers back, to be filled again for the next set-up. Throws
+  // std::domain_error when a factorisation fails (a c^2 or density that is not positive, or a
+  // singular block).
   template <class Kernel>
-  void setup(const SchurState<Real, Dim>& s, NeighbourPairs<Dim> pairs, const Kernel& kernel) {
+  void setup(const SchurState<Real, Dim>& s, NeighbourPairs<Dim>& pairs, const Kernel& kernel) {
     const auto t0 = std::chrono::steady_clock::now();
-    std::vector<double> factor(pairs.j.size());
+    factor_.resize(pairs.j.size());
     for (std::size_t p = 0; p < pairs.j.size(); ++p) {
       double r2 = 0;
       for (int k = 0; k < Dim; ++k) r2 += pairs.r[p][std::size_t(k)] * pairs.r[p][std::size_t(k)];
-      factor[p] = double(kernel.grad_factor(Real(r2)));
+      factor_[p] = double(kernel.grad_factor(Real(r2)));
     }
-    assemble(s, std::move(pairs), factor);
+    assemble(s, pairs, factor_);
     seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  }
+  template <class Kernel>
+  void setup(const SchurState<Real, Dim>& s, NeighbourPairs<Dim>&& pairs, const Kernel& kernel) {
+    setup(s, pairs, kernel);
   }
 
   // out = P^-1 r, r = (r_u, r_d) in the unknowns' units (rates); out may not alias r.
@@ -83,10 +88,11 @@ class AcousticSchur {
   void cycle(const double* b, double* y);
 
  private:
-  void assemble(const SchurState<Real, Dim>& s, NeighbourPairs<Dim>&& pairs, const std::vector<double>& factor);
+  void assemble(const SchurState<Real, Dim>& s, NeighbourPairs<Dim>& pairs, const std::vector<double>& factor);
 
   struct Impl;
   std::unique_ptr<Impl> impl_;
+  std::vector<double> factor_;
   long setups_ = 0, applies_ = 0;
   double seconds_ = 0;
 };
