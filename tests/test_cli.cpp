@@ -181,6 +181,8 @@ INSTANTIATE_TEST_SUITE_P(
                       BadInput{"normal-impact --mindec 1.5", "--relax auto"},
                       BadInput{"normal-impact --solver anderson --relax auto", "--relax applies"},
                       BadInput{"normal-impact --dt-control fixed --dt-grow-after 2", "--dt-control adaptive"},
+                      BadInput{"normal-impact --dt-control fixed --dt-goal cheapest", "--dt-control adaptive"},
+                      BadInput{"normal-impact --dt-goal fastest", "--dt-goal"},
                       BadInput{"normal-impact --dt-control fixed --dt-min 0.1", "--dt-min applies"},
                       BadInput{"normal-impact --threads 4096", "--threads 4096"},
                       BadInput{"normal-impact --keep-checkpoints -1", "--keep-checkpoints"},

@@ -96,7 +96,11 @@ INSTANTIATE_TEST_SUITE_P(
         SchemeCase{"taylor_green", "taylor-green --nx 20 --cfl 1 --tol 1e-10 --eos tait"},
         SchemeCase{"taylor_green_rk4", "taylor-green --nx 20 --scheme rk4 --cfl 0.5"},
         // Rejected attempts and a step that grows back across the checkpoint.
-        SchemeCase{"adaptive", "normal-impact --nx 20 --cfl 3 --max-iters 40 --dt-grow-after 3"}),
+        SchemeCase{"adaptive", "normal-impact --nx 20 --cfl 3 --max-iters 40 --dt-grow-after 3"},
+        // Goal cheapest: the probe of a smaller step at step 9 is judged against the cost of the
+        // requested step measured at step 8, before the checkpoint.
+        SchemeCase{"cheapest",
+                   "normal-impact --nx 20 --cfl 2 --dt-goal cheapest --dt-grow-after 8 --solver anderson --tol 1e-10 --t-end 100"}),
     [](const ::testing::TestParamInfo<SchemeCase>& info) { return std::string(info.param.name); });
 
 // The same run on 1 and 2 threads writes the same energy.csv (and error.csv), byte for byte.

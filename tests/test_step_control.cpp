@@ -214,5 +214,50 @@ TEST(StepControl, FailedDoublingsWaitLongerBeforeTheNext) {
   EXPECT_EQ(steps_to_double(), 64 * 4);
 }
 
+// Goal cheapest, the controller alone, fed a work per unit time that is least at dt 2 of the
+// requested 8 (dt 4 fails at first): it settles at 2, each probe that loses doubles the wait
+// before the next, and the reason names the two costs it compared.
+TEST(StepControl, CheapestSettlesWhereTheWorkPerTimeIsLeast) {
+  RunControl rc;
+  rc.cfl = 8;
+  rc.dt_grow_after = 2;
+  rc.dt_goal = DtGoal::cheapest;
+  StepController c(rc, 8.0, 1.0);
+  const auto per_time = [](double dt) { return dt == 8 ? 40.0 : dt == 4 ? 30.0 : dt == 2 ? 10.0 : dt == 1 ? 12.0 : 20.0; };
+  std::vector<double> taken;
+  for (int k = 0; k < 200; ++k) {
+    const double dt = c.dt();
+    c.accept(dt, per_time(dt) * dt);
+    taken.push_back(dt);
+  }
+  // From 8: probes down (8 -> 4 -> 2 win), then 1 loses; afterwards 2 holds but for probes.
+  EXPECT_EQ(taken[0], 8.0);
+  EXPECT_EQ(c.dt(), 2.0);
+  long at2 = 0;
+  std::vector<std::size_t> probes;  // steps away from 2 after it was reached
+  bool reached = false;
+  for (std::size_t k = 0; k < taken.size(); ++k) {
+    reached = reached || taken[k] == 2.0;
+    if (taken[k] == 2.0) ++at2;
+    else if (reached) probes.push_back(k);
+  }
+  EXPECT_GT(at2, 180);
+  ASSERT_GE(probes.size(), 3u);
+  // Each lost probe at least doubles the gap to the next (2, 4, 8, ... steps at 2 in between).
+  for (std::size_t q = 2; q < probes.size(); ++q) EXPECT_GE(probes[q] - probes[q - 1], 2 * (probes[q - 1] - probes[q - 2]) - 1);
+  EXPECT_NE(c.reason().find("CFL 2 costs 10"), std::string::npos) << c.reason();
+}
+
+// A failure halves the step under goal cheapest as under goal largest, and says so.
+TEST(StepControl, CheapestStillHalvesAFailedStep) {
+  RunControl rc;
+  rc.cfl = 8;
+  rc.dt_goal = DtGoal::cheapest;
+  StepController c(rc, 8.0, 1.0);
+  ASSERT_TRUE(c.reject());
+  EXPECT_EQ(c.dt(), 4.0);
+  EXPECT_NE(c.reason().find("CFL 8 did not converge"), std::string::npos) << c.reason();
+}
+
 }  // namespace
 }  // namespace impsph

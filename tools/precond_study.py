@@ -8,8 +8,9 @@ Runs the driver one case at a time (fixed steps, tolerance 1e-8, OMP_WAIT_POLICY
 one CSV row per run with its work and accuracy: the normal impact at Ma 0.01 (nx 100, positions held
 at the step start) across CFL numbers, unpreconditioned and preconditioned; the Taylor-Green vortex
 at Ma 0.01 and 0.001 (positions held) against RK4, in the window where the pressure-only vortex
-holds (t U/L = 0.05 and 0.01); the preconditioned iterations at nx 64, 128 and 256; and mid-point
-positions on the normal impact at Ma 0.01 and 0.1 (3 steps each, the default 50 iterations).
+holds (t U/L = 0.05 and 0.01); the preconditioned iterations at nx 64, 128 and 256; mid-point
+positions on the normal impact at Ma 0.01 and 0.1 (3 steps each, the default 50 iterations); and
+adaptive steps with --dt-goal largest and cheapest (case "control").
 With --readme, the table (docs/results.md) between the markers <!-- precond:begin --> and
 <!-- precond:end --> is rewritten from the CSV (tests/tools/test_precond_numbers.py checks that the
 table is the one this renders from docs/precond.csv). About 10 minutes on 2 cores.
@@ -26,7 +27,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 FIELDS = ["case", "scene", "mach", "nx", "positions", "scheme", "solver", "preconditioner", "cfl", "t_end", "steps",
           "status", "unconverged_steps", "sweeps", "krylov_iterations", "preconditioner_applies", "multigrid_setups",
           "iters_per_step", "krylov_per_step", "wall_s", "preconditioner_share", "work_per_t_c0", "drift_state",
-          "u_l2"]
+          "u_l2", "dt_control", "dt_goal", "cfl_mean", "rejected_steps", "dt_reason"]
 
 
 def cases():
@@ -53,17 +54,28 @@ def cases():
         for cfl in (5, 10, 25, 50):
             yield dict(case=f"mid_ma{mach:g}", scene="normal-impact", mach=mach, nx=100, positions="mid", t_end=0,
                        steps=3, scheme="imp-geometric", solver="newton", preconditioner="schur", cfl=cfl)
+    # Adaptive steps: where each goal settles from a requested CFL, and what it costs.
+    control = dict(case="control", scheme="imp-geometric", positions="start", dt_control="adaptive")
+    for goal in ("largest", "cheapest"):
+        yield dict(control, scene="normal-impact", mach=0.01, nx=100, t_end=30, solver="newton", preconditioner="schur",
+                   cfl=100, dt_goal=goal)
+        yield dict(control, scene="normal-impact", mach=0.01, nx=100, t_end=30, solver="anderson", preconditioner="none",
+                   cfl=10, dt_goal=goal)
+        yield dict(control, scene="taylor-green", mach=0.01, nx=64, t_end=5, solver="newton", preconditioner="schur",
+                   cfl=100, dt_goal=goal)
 
 
 def run(impsph, c, threads, work):
     args = [impsph, "run", c["scene"], "--nx", str(c["nx"]), "--mach", str(c["mach"]), "--cfl", str(c["cfl"]),
-            "--dt-control", "fixed", "--scheme", c["scheme"], "--threads", str(threads), "--quiet", "--out", work,
-            "--overwrite"]
+            "--dt-control", c.get("dt_control", "fixed"), "--scheme", c["scheme"], "--threads", str(threads), "--quiet",
+            "--out", work, "--overwrite"]
+    if c.get("dt_goal"):
+        args += ["--dt-goal", c["dt_goal"]]
     args += ["--steps", str(c["steps"])] if c.get("steps") else ["--t-end", str(c["t_end"])]
     if c["scheme"] != "rk4":
         args += ["--solver", c["solver"], "--preconditioner", c["preconditioner"], "--positions", c["positions"],
                  "--tol", "1e-8"]
-        if c["preconditioner"] == "none" and c.get("steps") is None:
+        if c["preconditioner"] == "none" and c.get("steps") is None and c.get("dt_control") != "adaptive":
             args += ["--max-iters", "5000"]
     env = dict(os.environ, OMP_WAIT_POLICY="PASSIVE")
     subprocess.run(args, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
@@ -82,7 +94,9 @@ def run(impsph, c, threads, work):
                multigrid_setups=s.get("multigrid_setups", 0), iters_per_step=f"{s['iters_mean']:.3g}",
                krylov_per_step=f"{s.get('krylov_iterations', 0) / steps:.3g}", wall_s=f"{s['wall_s']:.3f}",
                preconditioner_share=f"{s.get('preconditioner_share', 0):.3f}",
-               work_per_t_c0=f"{s.get('work_per_t_c0', 0):.1f}", drift_state=f"{s['drift_state']:.2e}", u_l2=u_l2)
+               work_per_t_c0=f"{s.get('work_per_t_c0', 0):.1f}", drift_state=f"{s['drift_state']:.2e}", u_l2=u_l2,
+               dt_control=c.get("dt_control", "fixed"), dt_goal=c.get("dt_goal", ""), cfl_mean=f"{s['cfl_mean']:.3g}",
+               rejected_steps=s["rejected_steps"], dt_reason=s.get("dt_reason", ""))
     return row
 
 

@@ -323,6 +323,7 @@ class RunCore : public RunObserver<Real, Dim>, public Persistent {
                         {"rejected_steps", loop.control.rejected()},
                         {"dt_min_used", loop.control.cfl_min_used()},
                         {"cfl_mean", loop.control.cfl_mean()},
+                        {"dt_reason", loop.control.reason()},
                         {"max_momentum", l.momentum_scale > 0 ? l.max_momentum / l.momentum_scale : l.max_momentum},
                         {"preconditioner", is_implicit(cfg_.integrator.scheme) ? cfg_.solver.preconditioner : "none"},
                         {"multigrid_setups", st.work.setups},

@@ -375,6 +375,10 @@ class RunState final : public Persistent {
     const auto cc = loop_.control.state_counts();
     w.add_array("control.reals", cr.data(), cr.size());
     w.add_array("control.counts", cc.data(), cc.size());
+    if (loop_.control.cheapest()) {
+      const std::vector<double> costs = loop_.control.cost_state();
+      w.add_array("control.costs", costs.data(), costs.size());
+    }
     // Each rank its own particles (the writer puts them in rank order).
     const std::size_t n = P.size();
     w.add_particles("id", P.ids().data(), n);
@@ -419,6 +423,8 @@ class RunState final : public Persistent {
     const auto cr = r.array<double>("control.reals", 3);
     const auto cc = r.array<long>("control.counts", 5);
     loop_.control.set_state({cr[0], cr[1], cr[2]}, {cc[0], cc[1], cc[2], cc[3], cc[4]});
+    if (loop_.control.cheapest() && r.has("control.costs"))
+      loop_.control.set_cost_state(r.array<double>("control.costs", r.blob("control.costs").size() / sizeof(double)));
     // This rank's share: all of them on one rank; distributed, the checkpointed run's own shares
     // on as many ranks as it had (and its partition), else an even split.
     std::size_t first = 0, count = n;

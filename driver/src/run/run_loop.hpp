@@ -48,11 +48,25 @@ struct RunStats {
   SolverWork work;  // since the run (or its restart) began: not checkpointed
 };
 
+// The work of a step in sweeps, a preconditioner application and set-up counted at their cost in
+// sweeps as benchmarked (docs/solver.md): fixed weights, so that the step control's choices are
+// the same on every machine and thread count.
+inline constexpr double apply_work = 10, setup_work = 100;
+inline double step_work(long sweeps, const SolverWork& w) {
+  return double(sweeps) + apply_work * double(w.applies) + setup_work * double(w.setups);
+}
+
 // The step size of the next attempt. Adaptive: halved after a rejected attempt, doubled after
 // grow_after accepted steps, between dt_min and the requested dt. A doubling whose first attempt
 // is rejected doubles the wait before the next one (up to 64 grow_after), and an accepted
 // doubling resets it: a flow that holds a step size for long does not pay a failed attempt every
 // grow_after steps (at CFL 10 on the normal impact those were 14 % of the sweeps).
+//
+// Goal cheapest: the step sizes dt_max / 2^k are levels, and each keeps the work per unit CFL
+// time of its last whole step there. After the wait a step probes a neighbouring level (the
+// larger step first, the smaller one at the requested CFL or after a larger one lost); the probe
+// is kept if its work per time is no more than the level it left, else the step goes back and the
+// wait doubles, as after a failed doubling. A failure halves the step as with goal largest.
 class StepController {
  public:
   StepController() = default;
@@ -62,11 +76,13 @@ class StepController {
         dt_max_(dt),
         dt_min_(c.effective_dt_min() * dt_unit),
         unit_(dt_unit),
+        cheapest_(c.dt_goal == DtGoal::cheapest),
         grow_after_(c.dt_grow_after),
         wait_(grow_after_),
         dt_(dt_max_) {}
 
   bool adaptive() const { return adaptive_; }
+  bool cheapest() const { return adaptive_ && cheapest_; }
 
   // The fixed-point budget of a step: tol on the residual, at most max_iters iterations.
   void set_budget(double tol, int max_iters) {
@@ -98,6 +114,10 @@ class StepController {
   // False when the step cannot be halved any more.
   bool reject() {
     if (!adaptive_ || 0.5 * dt_ < dt_min_ * (1 - 1e-12)) return false;
+    if (cheapest_) {
+      reason_ = {Reason::failed, dt_ / unit_, 0, 0, 0};
+      probe_from_ = -1;
+    }
     dt_ *= 0.5;
     since_change_ = 0;
     ++rejected_;
@@ -105,16 +125,37 @@ class StepController {
     just_grown_ = false;
     return true;
   }
-  void accept(double dt) {
+  // An accepted step of dt (work: step_work of its accepted attempt).
+  void accept(double dt, double work = 0) {
     ++accepted_;
     sum_dt_ += dt;
     min_dt_ = accepted_ == 1 ? dt : std::min(min_dt_, dt);
+    if (cheapest_ && adaptive_) return accept_cheapest(dt, work);
     if (just_grown_) wait_ = grow_after_;
     just_grown_ = false;
     if (adaptive_ && ++since_change_ >= wait_ && dt_ < dt_max_) {
       dt_ = std::min(2 * dt_, dt_max_);
       since_change_ = 0;
       just_grown_ = true;
+    }
+  }
+
+  // Why the step is where it is, for summary.json.
+  std::string reason() const {
+    if (!adaptive_) return "fixed: every step at the requested CFL";
+    const double cfl = dt_ / unit_;
+    if (!cheapest_) {
+      if (dt_ >= dt_max_) return fmt::format("largest: the requested CFL {:.4g}", cfl);
+      return fmt::format("largest: CFL {:.4g}, the largest step that converged (a larger one failed)", cfl);
+    }
+    switch (reason_.kind) {
+      case Reason::failed:
+        return fmt::format("cheapest: CFL {:.4g}; CFL {:.4g} did not converge", cfl, reason_.cfl);
+      case Reason::cost:
+        return fmt::format("cheapest: CFL {:.4g} costs {:.4g} sweeps per h/c0 of time, CFL {:.4g} costs {:.4g}",
+                           reason_.cfl, reason_.work, reason_.other_cfl, reason_.other_work);
+      default:
+        return fmt::format("cheapest: CFL {:.4g}, not yet compared with another step", cfl);
     }
   }
 
@@ -125,7 +166,20 @@ class StepController {
   double cfl_mean() const { return accepted_ ? sum_dt_ / double(accepted_) / unit_ : 0.0; }
   double cfl_min_used() const { return accepted_ ? min_dt_ / unit_ : 0.0; }
 
-  // What a restart must continue with.
+  // What a restart must continue with (the costs and the last decision: goal cheapest only).
+  std::vector<double> cost_state() const {
+    std::vector<double> v{double(probe_from_), double(probe_up_), double(int(reason_.kind)), reason_.cfl,
+                          reason_.work, reason_.other_cfl, reason_.other_work};
+    v.insert(v.end(), cost_.begin(), cost_.end());
+    return v;
+  }
+  void set_cost_state(const std::vector<double>& v) {
+    if (v.size() < 7) return;
+    probe_from_ = int(v[0]);
+    probe_up_ = v[1] != 0;
+    reason_ = {Reason::Kind(int(v[2])), v[3], v[4], v[5], v[6]};
+    cost_.assign(v.begin() + 7, v.end());
+  }
   std::array<double, 3> state_reals() const { return {dt_, sum_dt_, min_dt_}; }
   std::array<long, 5> state_counts() const { return {since_change_, rejected_, accepted_, wait_, just_grown_}; }
   void set_state(const std::array<double, 3>& r, const std::array<long, 5>& c) {
@@ -140,11 +194,60 @@ class StepController {
   }
 
  private:
+  // The level of a step size: dt = dt_max / 2^level.
+  int level(double dt) const { return int(std::lround(std::log2(dt_max_ / dt))); }
+  double at_level(int k) const { return std::ldexp(dt_max_, -k); }
+  double& cost(int k) {
+    if (std::size_t(k) >= cost_.size()) cost_.resize(std::size_t(k) + 1, 0.0);
+    return cost_[std::size_t(k)];
+  }
+
+  void accept_cheapest(double dt, double work) {
+    if (dt != dt_ || !(work > 0)) return;  // a step cut to land on the end says nothing of its level
+    const int k = level(dt_);
+    cost(k) = work / (dt / unit_);
+    if (probe_from_ >= 0) {
+      const int from = probe_from_;
+      probe_from_ = -1;
+      since_change_ = 0;
+      just_grown_ = false;
+      const double here = cost(k), there = cost(from);
+      if (here > there && there > 0) {  // the probe lost: back, and wait longer; probe the other way next
+        reason_ = {Reason::cost, at_level(from) / unit_, there, dt_ / unit_, here};
+        dt_ = at_level(from);
+        wait_ = std::min(2 * wait_, max_wait_factor * grow_after_);
+        probe_up_ = !probe_up_;
+      } else {
+        reason_ = {Reason::cost, dt_ / unit_, here, at_level(from) / unit_, there};
+        wait_ = grow_after_;
+      }
+      return;
+    }
+    if (++since_change_ < wait_) return;
+    const bool can_up = k > 0, can_down = 0.5 * dt_ >= dt_min_ * (1 - 1e-12);
+    const bool up = can_up && (probe_up_ || !can_down);
+    if (!up && !can_down) return;
+    probe_from_ = k;
+    dt_ = up ? std::min(2 * dt_, dt_max_) : 0.5 * dt_;
+    since_change_ = 0;
+    just_grown_ = up;
+  }
+
+  struct Reason {
+    enum Kind { none, failed, cost } kind = none;
+    double cfl = 0, work = 0, other_cfl = 0, other_work = 0;
+  };
+
   bool adaptive_ = false;
+  std::vector<double> cost_;  // work per h/c0 of time of each level's last whole step (0: none)
+  int probe_from_ = -1;       // the level a probe left, while the probe is on
+  bool probe_up_ = true;      // the next probe's direction
+  Reason reason_;
   double tol_ = 0;
   int max_iters_ = 0;
   std::vector<double> best_;  // the best residual of the attempt after each iteration
   double dt_max_ = 0, dt_min_ = 0, unit_ = 1;
+  bool cheapest_ = false;
   static constexpr long max_wait_factor = 64;
   long grow_after_ = 4;
   long wait_ = 4;             // accepted steps before the next doubling
@@ -209,6 +312,8 @@ class RunLoop {
     const SolverWork work0 = integrator_.work();
     for (;;) {
       const double dt = control.next(cap);
+      const long attempt_sweeps = integrator_.sweeps();
+      const SolverWork attempt_work = integrator_.work();
       P_.save(snapshot_);
       StepReport rep;
       try {
@@ -232,7 +337,7 @@ class RunLoop {
       rep.sweeps = integrator_.sweeps() - sweeps0;
       rep.sorts = integrator_.sorts() - sorts0;
       rep.work = integrator_.work() - work0;
-      control.accept(dt);
+      control.accept(dt, step_work(integrator_.sweeps() - attempt_sweeps, integrator_.work() - attempt_work));
       book(rep, dt);
       return rep;
     }

@@ -6,7 +6,8 @@
 // state that is not physical), is rejected: the state is restored and the step retried with half
 // the step, down to --dt-min; after --dt-grow-after accepted steps the step doubles again, never
 // above the requested CFL. --dt-control fixed takes every step at the requested CFL and accepts
-// what the solver ends with.
+// what the solver ends with. --dt-goal cheapest: among the steps that converge, the one with the
+// least work per simulated time (StepController).
 #include <cmath>
 #include <string>
 
@@ -15,6 +16,7 @@
 namespace impsph {
 
 enum class DtControl { fixed, adaptive };
+enum class DtGoal { largest, cheapest };
 
 struct RunControl {
   double cfl = 1.0;     // dt = cfl h / c0
@@ -23,6 +25,7 @@ struct RunControl {
   DtControl dt_control = DtControl::adaptive;
   double dt_min = -1;   // smallest step, in CFL units (-1: cfl / 64)
   int dt_grow_after = 4;
+  DtGoal dt_goal = DtGoal::largest;
 
   double effective_dt_min() const { return dt_min < 0 ? cfl / 64 : dt_min; }
 };
@@ -62,6 +65,11 @@ inline const options::Table<RunControl>& run_control_options() {
                                 "adaptive: double the step after this many accepted steps")
                     .require<long long>([](long long v) { return v >= 1; }, "be >= 1")
                     .when_given(adaptive_only("dt-grow-after")));
+    t.push_back(options::choice("dt-goal", &S::dt_goal, {{"largest", DtGoal::largest}, {"cheapest", DtGoal::cheapest}},
+                                "adaptive: largest: the largest step that converges; cheapest: the step with the least "
+                                "work (sweeps and preconditioner work) per simulated time")
+                    .when_given(adaptive_only("dt-goal"))
+                    .later_addition());
     return t;
   }();
   return rows;
