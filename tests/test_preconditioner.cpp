@@ -1,6 +1,7 @@
 // The acoustic Schur-complement preconditioner: its operator against the SPH formulas, the
 // cycle's convergence independent of the CFL, and the driver's runs with it (the same fixed
 // point, fewer sweeps, bit-identical on any thread count, bad input refused).
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <random>
@@ -14,6 +15,7 @@
 #include "app/run_config.hpp"
 #include "impsph/wendland.hpp"
 #include "preconditioners/acoustic_schur.hpp"
+#include "preconditioners/line_block.hpp"
 #include "run_impsph.hpp"
 
 namespace impsph {
@@ -203,6 +205,66 @@ TEST(AcousticSchur, CycleKeepsConjugateGradientsFlatInTheCfl) {
   }
   for (const int it : its) EXPECT_LE(it, 40) << its[0] << " " << its[1] << " " << its[2];
   EXPECT_LE(its[2], 4 * its[0]);
+}
+
+// A periodic line's block: a band of the support's width plus the couplings across the seam
+// (LineBlock), solved against the dense block. K = I + sum_l w_l g_l g_l^T with g_l on ranks
+// l-3..l+3 mod n; the pairs of a row's entries on both sides of the seam are the seam couplings.
+// Bound: K's eigenvalues lie in [1, ~60], so a backward-stable solve is within ~1e-14 of the
+// dense one; without the seam term the error is O(1).
+TEST(LineBlock, SolvesAPeriodicLineExactly) {
+  const std::size_t n = 48, reach = 3;
+  std::mt19937 gen(11u);
+  std::uniform_real_distribution<double> uni(-1.0, 1.0);
+  Eigen::MatrixXd dense = Eigen::MatrixXd::Identity(Eigen::Index(n), Eigen::Index(n));
+  LineBlock block;
+  block.band.n = n;
+  block.band.bw = 2 * reach;
+  block.band.a.assign(n * (2 * reach + 1), 0.0);
+  for (std::size_t q = 0; q < n; ++q) block.band.at(q, 0) = 1.0;
+  std::vector<std::vector<std::pair<std::size_t, double>>> rows(n);  // (rank, g) ascending in rank
+  for (std::size_t l = 0; l < n; ++l) {
+    for (std::size_t o = 0; o <= 2 * reach; ++o) rows[l].push_back({(l + n + o - reach) % n, uni(gen)});
+    std::sort(rows[l].begin(), rows[l].end());
+  }
+  // A row near the ends wraps: its entries fall in two parts, the ranks below n/2 and above; the
+  // seam is the ranks of the wrapping rows.
+  const auto wraps = [&](std::size_t l) { return rows[l].back().first - rows[l].front().first > n / 2; };
+  const auto part = [&](std::size_t l, std::size_t e) { return wraps(l) && rows[l][e].first >= n / 2; };
+  for (std::size_t l = 0; l < n; ++l)
+    if (wraps(l))
+      for (const auto& entry : rows[l]) block.seam.push_back(std::uint32_t(entry.first));
+  std::sort(block.seam.begin(), block.seam.end());
+  block.seam.erase(std::unique(block.seam.begin(), block.seam.end()), block.seam.end());
+  const auto at = [&](std::size_t rank) {
+    return Eigen::Index(std::lower_bound(block.seam.begin(), block.seam.end(), std::uint32_t(rank)) - block.seam.begin());
+  };
+  block.S.setZero(Eigen::Index(block.seam.size()), Eigen::Index(block.seam.size()));
+  for (std::size_t l = 0; l < n; ++l) {
+    const double w = 0.5 + 0.5 * std::fabs(uni(gen));
+    for (std::size_t a = 0; a < rows[l].size(); ++a)
+      for (std::size_t c = 0; c <= a; ++c) {
+        const auto [ra, ga] = rows[l][a];
+        const auto [rc, gc] = rows[l][c];
+        const double v = w * ga * gc;
+        dense(Eigen::Index(ra), Eigen::Index(rc)) += v;
+        if (a != c) dense(Eigen::Index(rc), Eigen::Index(ra)) += v;
+        if (part(l, a) == part(l, c)) {
+          block.band.at(ra, ra - rc) += v;
+        } else {
+          block.S(at(ra), at(rc)) += v;
+          block.S(at(rc), at(ra)) += v;
+        }
+      }
+  }
+  ASSERT_FALSE(block.seam.empty());
+  ASSERT_TRUE(block.factorise());
+  Eigen::VectorXd b(static_cast<Eigen::Index>(n));
+  for (Eigen::Index q = 0; q < b.size(); ++q) b(q) = uni(gen);
+  const Eigen::VectorXd expected = dense.llt().solve(b);
+  Eigen::VectorXd x = b;
+  block.solve(x.data());
+  EXPECT_LT((x - expected).norm(), 1e-12 * expected.norm());
 }
 
 TEST(AcousticSchur, RefusesANonPositiveSoundSpeed) {

@@ -1,4 +1,5 @@
 #include "preconditioners/acoustic_schur.hpp"
+#include "preconditioners/line_block.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -16,46 +17,6 @@
 namespace impsph {
 
 namespace {
-
-// A symmetric positive definite band matrix, its lower band row by row (a(i, i - k), k = 0..bw),
-// Cholesky-factorised in place.
-struct BandCholesky {
-  std::size_t n = 0, bw = 0;
-  std::vector<double> a;
-
-  double& at(std::size_t i, std::size_t k) { return a[i * (bw + 1) + k]; }
-  double at(std::size_t i, std::size_t k) const { return a[i * (bw + 1) + k]; }
-
-  bool factorise() {
-    for (std::size_t i = 0; i < n; ++i) {
-      const std::size_t lmin = i >= bw ? i - bw : 0;
-      for (std::size_t j = lmin; j < i; ++j) {
-        double s = at(i, i - j);
-        for (std::size_t l = lmin; l < j; ++l) s -= at(i, i - l) * at(j, j - l);
-        at(i, i - j) = s / at(j, 0);
-      }
-      double d = at(i, 0);
-      for (std::size_t l = lmin; l < i; ++l) d -= at(i, i - l) * at(i, i - l);
-      if (!(d > 0) || !std::isfinite(d)) return false;
-      at(i, 0) = std::sqrt(d);
-    }
-    return true;
-  }
-
-  void solve(double* x) const {
-    for (std::size_t i = 0; i < n; ++i) {
-      double s = x[i];
-      for (std::size_t l = i >= bw ? i - bw : 0; l < i; ++l) s -= at(i, i - l) * x[l];
-      x[i] = s / at(i, 0);
-    }
-    for (std::size_t i = n; i-- > 0;) {
-      double s = x[i];
-      const std::size_t lmax = std::min(n - 1, i + bw);
-      for (std::size_t l = i + 1; l <= lmax; ++l) s -= at(l, l - i) * x[l];
-      x[i] = s / at(i, 0);
-    }
-  }
-};
 
 // Particles grouped by a key, sorted by (key, then a tie-break value, then index): the groups are
 // members[start[g], start[g + 1]); group_of[i] and the rank within the group pos[i].
@@ -108,7 +69,7 @@ struct AcousticSchur<Real, Dim>::Impl {
   std::vector<std::array<double, Dim>> gd;  // G_ii = sum_j G_ij
 
   std::array<Groups, Dim> lines;
-  std::array<std::vector<BandCholesky>, Dim> blocks;
+  std::array<std::vector<LineBlock>, Dim> blocks;
   Groups aggregates;
   Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> coarse;
 
@@ -197,10 +158,14 @@ struct AcousticSchur<Real, Dim>::Impl {
   }
 
   // Each line's block of K: diag(V / (rho c^2)) + theta^2 sum_l (V/rho)_l G_l.^T G_l. over the
-  // rows' segments in the line, factorised.
+  // rows' segments in the line, factorised. A periodic line closes on itself: a row near its ends
+  // has entries at both, whose couplings would widen the band to the whole line (a dense
+  // factorisation: 16M flops a line at nx 256). A segment's entries are split into parts where
+  // their ranks jump by more than half the line (and more than 8); pairs within a part go to the
+  // band, pairs across parts to the seam couplings (LineBlock).
   void build_lines(int axis) {
     const Groups& L = lines[std::size_t(axis)];
-    std::vector<BandCholesky>& B = blocks[std::size_t(axis)];
+    std::vector<LineBlock>& B = blocks[std::size_t(axis)];
     B.resize(L.count());
     RowSegments& r = line_segments;
     segments(L, r);
@@ -210,22 +175,56 @@ struct AcousticSchur<Real, Dim>::Impl {
 #pragma omp parallel for schedule(dynamic, 4) reduction(&& : ok)
     for (long long line = 0; line < count; ++line) {
       const std::size_t ln = std::size_t(line);
-      BandCholesky& b = B[ln];
+      LineBlock& block = B[ln];
+      BandCholesky& b = block.band;
       b.n = L.start[ln + 1] - L.start[ln];
+      const std::uint32_t jump = std::uint32_t(std::max<std::size_t>(8, b.n / 2));
+      // part[e]: which part of its segment entry e is in.
+      const auto part_end = [&](std::size_t first, std::size_t end) {
+        std::size_t e = first + 1;
+        while (e < end && r.rank[e] - r.rank[e - 1] <= jump) ++e;
+        return e;
+      };
       std::size_t bw = 0;
-      for (std::size_t q = r.seg_start[ln]; q < r.seg_start[ln + 1]; ++q)
-        bw = std::max(bw, std::size_t(r.rank[r.seg_end[q] - 1] - r.rank[r.seg_begin[q]]));
+      block.seam.clear();
+      for (std::size_t q = r.seg_start[ln]; q < r.seg_start[ln + 1]; ++q) {
+        const std::size_t e0 = r.seg_begin[q], e1 = r.seg_end[q];
+        for (std::size_t first = e0; first < e1;) {
+          const std::size_t end = part_end(first, e1);
+          bw = std::max(bw, std::size_t(r.rank[end - 1] - r.rank[first]));
+          if (first != e0 || end != e1)
+            for (std::size_t e = first; e < end; ++e) block.seam.push_back(r.rank[e]);
+          first = end;
+        }
+      }
+      std::sort(block.seam.begin(), block.seam.end());
+      block.seam.erase(std::unique(block.seam.begin(), block.seam.end()), block.seam.end());
+      const auto seam_index = [&](std::uint32_t rank) {
+        return Eigen::Index(std::lower_bound(block.seam.begin(), block.seam.end(), rank) - block.seam.begin());
+      };
+      block.S.setZero(Eigen::Index(block.seam.size()), Eigen::Index(block.seam.size()));
       b.bw = bw;
       b.a.assign(b.n * (bw + 1), 0.0);
       for (std::size_t q = r.seg_start[ln]; q < r.seg_start[ln + 1]; ++q) {
         const std::uint32_t l = r.seg_row[q];
         const double w = t2 * vol[l] * inv_rho[l];
-        for (std::size_t e1 = r.seg_begin[q]; e1 < r.seg_end[q]; ++e1)
-          for (std::size_t e2 = r.seg_begin[q]; e2 <= e1; ++e2)
-            b.at(r.rank[e1], r.rank[e1] - r.rank[e2]) += w * dot(r.value[e1], r.value[e2]);
+        const std::size_t e0 = r.seg_begin[q], e1 = r.seg_end[q];
+        for (std::size_t first = e0; first < e1;) {
+          const std::size_t end = part_end(first, e1);
+          for (std::size_t a = first; a < end; ++a) {
+            for (std::size_t c = first; c <= a; ++c) b.at(r.rank[a], r.rank[a] - r.rank[c]) += w * dot(r.value[a], r.value[c]);
+            for (std::size_t c = e0; c < first; ++c) {  // across the seam, with the earlier parts
+              const double v = w * dot(r.value[a], r.value[c]);
+              const Eigen::Index i = seam_index(r.rank[a]), j = seam_index(r.rank[c]);
+              block.S(i, j) += v;
+              block.S(j, i) += v;
+            }
+          }
+          first = end;
+        }
       }
       for (std::size_t q = 0; q < b.n; ++q) b.at(q, 0) += mass_diag[L.members[L.start[ln] + q]];
-      ok = ok && b.factorise();
+      ok = ok && block.factorise();
     }
     if (!ok) throw std::domain_error("acoustic preconditioner: a line block of the Schur complement is not positive definite");
   }
@@ -342,7 +341,7 @@ struct AcousticSchur<Real, Dim>::Impl {
   // y += damping (block of K over each line)^-1 res.
   void smooth(int axis, double* y) {
     const Groups& L = lines[std::size_t(axis)];
-    const std::vector<BandCholesky>& B = blocks[std::size_t(axis)];
+    const std::vector<LineBlock>& B = blocks[std::size_t(axis)];
     const long long count = (long long)L.count();
 #pragma omp parallel
     {
