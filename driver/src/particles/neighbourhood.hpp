@@ -57,6 +57,18 @@ struct NeighbourPairs {
 // a cell list that has sorted them (each within skin/2 of where it was sorted): for operators
 // that are assembled rather than swept (the implicit step's preconditioner). Each particle's list
 // is in candidate order, whatever the thread count.
+// A buffer about to be overwritten whole: resized without copying what it held, and with room to
+// grow (a pair list's length changes a little from one step to the next).
+template <class V>
+void resize_for_refill(V& v, std::size_t n) {
+  if (n > v.capacity()) {
+    V fresh;
+    fresh.reserve(n + n / 8);
+    v.swap(fresh);
+  }
+  v.resize(n);
+}
+
 // Into out, whose buffers are reused.
 template <class Real, int Dim>
 void neighbour_pairs(const CellList<Real, Dim>& cells, const std::array<const Real*, Dim>& x, std::size_t n,
@@ -69,8 +81,8 @@ void neighbour_pairs(const CellList<Real, Dim>& cells, const std::array<const Re
   for (int pass = 0; pass < 2; ++pass) {
     if (pass == 1) {
       for (std::size_t i = 0; i < n; ++i) out.start[i + 1] += out.start[i];
-      out.j.resize(out.start[n]);
-      out.r.resize(out.start[n]);
+      resize_for_refill(out.j, out.start[n]);
+      resize_for_refill(out.r, out.start[n]);
     }
 #pragma omp parallel
     {

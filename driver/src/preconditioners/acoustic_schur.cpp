@@ -101,9 +101,9 @@ struct AcousticSchur<Real, Dim>::Impl {
     r.row_start[0] = 0;
     for (std::size_t l = 0; l < n; ++l) r.row_start[l + 1] = r.row_start[l] + 1 + (start[l + 1] - start[l]);
     const std::size_t ne = r.row_start[n];
-    r.group.resize(ne);
-    r.rank.resize(ne);
-    r.value.resize(ne);
+    resize_for_refill(r.group, ne);
+    resize_for_refill(r.rank, ne);
+    resize_for_refill(r.value, ne);
     // A particle's place in the groups' order (group, then rank): sorting a row's entries by it
     // orders them by (group, rank). Each sorts as one integer with its entry index below it.
     ordinal.resize(n);
@@ -135,9 +135,9 @@ struct AcousticSchur<Real, Dim>::Impl {
         if (e == r.row_start[l] || r.group[e] != r.group[e - 1]) ++r.seg_start[r.group[e] + 1];
     for (std::size_t q = 0; q < groups.count(); ++q) r.seg_start[q + 1] += r.seg_start[q];
     const std::size_t ns = r.seg_start.back();
-    r.seg_row.resize(ns);
-    r.seg_begin.resize(ns);
-    r.seg_end.resize(ns);
+    resize_for_refill(r.seg_row, ns);
+    resize_for_refill(r.seg_begin, ns);
+    resize_for_refill(r.seg_end, ns);
     fill.assign(r.seg_start.begin(), r.seg_start.end() - 1);
     for (std::size_t l = 0; l < n; ++l)
       for (std::size_t e = r.row_start[l]; e < r.row_start[l + 1];) {
@@ -237,7 +237,7 @@ struct AcousticSchur<Real, Dim>::Impl {
     segments(A, r);
     const std::size_t na = A.count();
     // (G P)_la of every segment.
-    seg_sum.resize(r.seg_row.size());
+    resize_for_refill(seg_sum, r.seg_row.size());
     const long long ns = (long long)r.seg_row.size();
 #pragma omp parallel for schedule(static)
     for (long long q = 0; q < ns; ++q) {
@@ -248,7 +248,7 @@ struct AcousticSchur<Real, Dim>::Impl {
     }
     // Row l's segments, in entry order: the segment index of each (for the sum over b).
     row_seg_start.assign(n + 1, 0);
-    row_seg.resize(r.seg_row.size());
+    resize_for_refill(row_seg, r.seg_row.size());
     for (std::size_t q = 0; q < r.seg_row.size(); ++q) ++row_seg_start[r.seg_row[q] + 1];
     for (std::size_t l = 0; l < n; ++l) row_seg_start[l + 1] += row_seg_start[l];
     fill.assign(row_seg_start.begin(), row_seg_start.end() - 1);
@@ -436,7 +436,7 @@ void AcousticSchur<Real, Dim>::assemble(const SchurState<Real, Dim>& s, Neighbou
   }
   std::swap(m.start, pairs.start);
   std::swap(m.nbr, pairs.j);
-  m.g.resize(m.nbr.size());
+  resize_for_refill(m.g, m.nbr.size());
   m.gd.resize(n);
   const long long nn = (long long)n;
 #pragma omp parallel for schedule(static)

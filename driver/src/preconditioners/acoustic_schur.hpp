@@ -59,7 +59,7 @@ class AcousticSchur {
   template <class Kernel>
   void setup(const SchurState<Real, Dim>& s, NeighbourPairs<Dim>& pairs, const Kernel& kernel) {
     const auto t0 = std::chrono::steady_clock::now();
-    factor_.resize(pairs.j.size());
+    resize_for_refill(factor_, pairs.j.size());
     for (std::size_t p = 0; p < pairs.j.size(); ++p) {
       double r2 = 0;
       for (int k = 0; k < Dim; ++k) r2 += pairs.r[p][std::size_t(k)] * pairs.r[p][std::size_t(k)];
