@@ -2,15 +2,17 @@
 """The implicit step with and without the acoustic Schur-complement preconditioner.
 
   tools/precond_study.py [--impsph BUILD/driver/impsph] [--out docs/precond.csv] [--threads 2]
-                         [--readme docs/results.md]
+                         [--cases NAME,...] [--readme docs/results.md]
 
 Runs the driver one case at a time (fixed steps, tolerance 1e-8, OMP_WAIT_POLICY=PASSIVE) and writes
 one CSV row per run with its work and accuracy: the normal impact at Ma 0.01 (nx 100, positions held
 at the step start) across CFL numbers, unpreconditioned and preconditioned; the Taylor-Green vortex
 at Ma 0.01 and 0.001 (positions held) against RK4, in the window where the pressure-only vortex
-holds (t U/L = 0.05 and 0.01); the preconditioned iterations at nx 64, 128 and 256; mid-point
-positions on the normal impact at Ma 0.01 and 0.1 (3 steps each, the default 50 iterations); and
-adaptive steps with --dt-goal largest and cheapest (case "control").
+holds (t U/L = 0.05 and 0.01), with positions held and at the mid point ("tg_mid_ma..."); the
+preconditioned iterations at nx 64, 128 and 256; mid-point positions on the normal impact at
+Ma 0.01 and 0.1 (3 steps each, the default 50 iterations); and adaptive steps with --dt-goal
+largest and cheapest (case "control"). --cases runs only the cases named and replaces their rows
+in --out, keeping the others.
 With --readme, the table (docs/results.md) between the markers <!-- precond:begin --> and
 <!-- precond:end --> is rewritten from the CSV (tests/tools/test_precond_numbers.py checks that the
 table is the one this renders from docs/precond.csv). About 10 minutes on 2 cores.
@@ -47,6 +49,9 @@ def cases():
         yield dict(tg, scheme="imp-geometric", solver="anderson", preconditioner="none", cfl=2.5)
         for cfl in cfls:
             yield dict(tg, scheme="imp-geometric", solver="newton", preconditioner="schur", cfl=cfl)
+        for cfl in cfls:  # mid-point positions: the position coupling grows like CFL^2 Ma^2 / 4 here
+            yield dict(tg, case=f"tg_mid_ma{mach:g}", scheme="imp-geometric", solver="newton", preconditioner="schur",
+                       cfl=cfl, positions="mid")
     for nx in (64, 128, 256):
         yield dict(case="n_independence", scene="taylor-green", mach=0.01, nx=nx, positions="start", t_end=0, steps=3,
                    scheme="imp-geometric", solver="newton", preconditioner="schur", cfl=50)
@@ -134,17 +139,31 @@ def main():
     p.add_argument("--impsph", default=os.path.join(ROOT, "build", "driver", "impsph"))
     p.add_argument("--out", default=os.path.join(ROOT, "docs", "precond.csv"))
     p.add_argument("--threads", type=int, default=2)
+    p.add_argument("--cases", help="only these cases (comma-separated), their rows replaced in --out")
     p.add_argument("--readme", help="rewrite this README's table from --out (no runs)")
     a = p.parse_args()
     if a.readme:
         rewrite_readme(a.readme, read(a.out))
         return 0
-    rows = []
+    only = set(a.cases.split(",")) if a.cases else None
+    known = {c["case"] for c in cases()}
+    if only and not only <= known:
+        print(f"precond_study.py: unknown case(s) {', '.join(sorted(only - known))} (known: {', '.join(sorted(known))})",
+              file=sys.stderr)
+        return 2
+    new = []
     with tempfile.TemporaryDirectory() as tmp:
         for c in cases():
+            if only and c["case"] not in only:
+                continue
             row = run(a.impsph, c, a.threads, os.path.join(tmp, "run"))
             print(",".join(str(row.get(k, "")) for k in FIELDS), flush=True)
-            rows.append(row)
+            new.append(row)
+    rows = new
+    if only:  # the other cases' rows as they were, in the cases' order
+        kept = [r for r in read(a.out) if r["case"] not in only] if os.path.exists(a.out) else []
+        order = list(dict.fromkeys(c["case"] for c in cases()))
+        rows = sorted(kept + new, key=lambda r: order.index(r["case"]))
     with open(a.out, "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=FIELDS, extrasaction="ignore")
         w.writeheader()
