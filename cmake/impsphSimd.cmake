@@ -1,20 +1,39 @@
 # impsph_add_simd_sources(<target> <source>...)
 #
 # Compiles each source once per SIMD architecture the impsph library dispatches to (x86-64:
-# avx512, avx2, sse2; elsewhere the compiler's default arch), each time with that arch's compiler
+# IMPSPH_X86_SIMD_ARCHS; elsewhere IMPSPH_OTHER_SIMD_ARCHS, the compiler's default arch), each time with that arch's compiler
 # flags and IMPSPH_SIMD_ARCH defined to its xsimd type, and adds the objects to <target>. A file
 # compiled this way instantiates sweeps with IMPSPH_SWEEP_INSTANTIATE (impsph/sweep.hpp); the
 # library picks the arch at run time. Installed with the package: find_package(impsph) brings it.
+# The archs and their xsimd types are read from IMPSPH_EACH_SIMD_ARCH in impsph/simd_arch.hpp
+# (the one list); what is here is each arch's compiler flags.
+# (The installed package's config file sets the property to its installed header first.)
+get_property(_impsph_simd_header GLOBAL PROPERTY IMPSPH_SIMD_ARCH_HEADER)
+if(NOT _impsph_simd_header)
+  set_property(GLOBAL PROPERTY IMPSPH_SIMD_ARCH_HEADER "${CMAKE_CURRENT_LIST_DIR}/../kernels/include/impsph/simd_arch.hpp")
+endif()
+
 function(impsph_add_simd_sources target)
   if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
-    set(archs avx512 avx2 sse2)
+    set(family X86)
   else()
-    set(archs generic)
+    set(family OTHER)
   endif()
-  set(type_avx512 "xsimd::avx512bw")
-  set(type_avx2 "xsimd::fma3<xsimd::avx2>")
-  set(type_sse2 "xsimd::sse2")
-  set(type_generic "xsimd::default_arch")
+  get_property(header GLOBAL PROPERTY IMPSPH_SIMD_ARCH_HEADER)
+  set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS "${header}")
+  file(READ "${header}" text)
+  # The list's #define and its continuation lines, then its entries M(id, name, type, ...).
+  string(REGEX MATCH "#define IMPSPH_${family}_SIMD_ARCHS\\(M, \\.\\.\\.\\)[^\n\\]*(\\\\\n[^\n\\]*)*" block "${text}")
+  string(REGEX MATCHALL "M\\([a-z0-9_]+, [^,]+, [^,]+," entries "${block}")
+  set(archs "")
+  foreach(entry IN LISTS entries)
+    string(REGEX MATCH "^M\\(([a-z0-9_]+), [^,]+, ([^,]+),$" _ "${entry}")
+    list(APPEND archs ${CMAKE_MATCH_1})
+    set(type_${CMAKE_MATCH_1} "${CMAKE_MATCH_2}")
+  endforeach()
+  if(NOT archs)
+    message(FATAL_ERROR "impsph_add_simd_sources: no IMPSPH_${family}_SIMD_ARCHS in ${header}")
+  endif()
   # GCC 12's AVX-512 intrinsic headers trip -W(maybe-)uninitialized inside xsimd.
   set(flags_avx512 -mavx512f -mavx512cd -mavx512dq -mavx512bw -mavx2 -mfma)
   if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
@@ -23,6 +42,11 @@ function(impsph_add_simd_sources target)
   set(flags_avx2 -mavx2 -mfma)
   set(flags_sse2 "")
   set(flags_generic "")
+  foreach(arch IN LISTS archs)
+    if(NOT DEFINED flags_${arch})
+      message(FATAL_ERROR "impsph_add_simd_sources: no compiler flags (flags_${arch}) for the SIMD arch ${arch}")
+    endif()
+  endforeach()
   foreach(src IN LISTS ARGN)
     get_filename_component(abs "${src}" ABSOLUTE)
     get_filename_component(name "${src}" NAME_WE)

@@ -11,12 +11,6 @@ set_target_properties(kernels PROPERTIES OUTPUT_NAME impsph_kernels EXPORT_NAME 
 # has it.
 include(impsphSimd)
 impsph_add_simd_sources(kernels src/sweep_instances.cpp src/cluster_scan.cpp)
-if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
-  set(IMPSPH_SIMD_X86 1)
-else()
-  set(IMPSPH_SIMD_X86 0)
-endif()
-target_compile_definitions(kernels PRIVATE IMPSPH_SIMD_X86=${IMPSPH_SIMD_X86})
 target_include_directories(kernels PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 
 target_include_directories(kernels PUBLIC

@@ -18,37 +18,33 @@ namespace impsph {
 
 namespace {
 
-enum class Arch { avx512, avx2, sse2, generic };
-
 struct ArchInfo {
-  Arch arch;
+  SimdArchId arch;
   const char* name;
 };
 
-#if IMPSPH_SIMD_X86
-constexpr ArchInfo arch_table[] = {{Arch::avx512, "avx512"}, {Arch::avx2, "avx2+fma"}, {Arch::sse2, "sse2"}};
+#define IMPSPH_ARCH_INFO_(ID, NAME, ...) {SimdArchId::ID, NAME},
+constexpr ArchInfo arch_table[] = {IMPSPH_EACH_SIMD_ARCH(IMPSPH_ARCH_INFO_, _)};
+#undef IMPSPH_ARCH_INFO_
 
-bool cpu_supports(Arch a) {
-  const auto cpu = xsimd::available_architectures();
+bool cpu_supports(SimdArchId a) {
+  [[maybe_unused]] const auto cpu = xsimd::available_architectures();
   switch (a) {
-    case Arch::avx512: return cpu.avx512f && cpu.avx512cd && cpu.avx512dq && cpu.avx512bw;
-    case Arch::avx2: return cpu.fma3_avx2;
-    case Arch::sse2: return cpu.sse2;
-    default: return false;
+#define IMPSPH_ARCH_TEST_(ID, NAME, TYPE, TEST, ...) \
+  case SimdArchId::ID: return TEST;
+    IMPSPH_EACH_SIMD_ARCH(IMPSPH_ARCH_TEST_, _)
+#undef IMPSPH_ARCH_TEST_
   }
+  return false;
 }
-#else
-constexpr ArchInfo arch_table[] = {{Arch::generic, xsimd::default_arch::name()}};
-bool cpu_supports(Arch) { return true; }
-#endif
 
-Arch best_arch() {
+SimdArchId best_arch() {
   for (const auto& a : arch_table)
     if (cpu_supports(a.arch)) return a.arch;
   return arch_table[std::size(arch_table) - 1].arch;
 }
 
-Arch arch_by_name(const std::string& name) {
+SimdArchId arch_by_name(const std::string& name) {
   if (name == "best") return best_arch();
   for (const auto& a : arch_table) {
     if (name != a.name) continue;
@@ -61,13 +57,13 @@ Arch arch_by_name(const std::string& name) {
   throw std::invalid_argument("unknown SIMD arch '" + name + "' (known: best, " + known + ")");
 }
 
-Arch initial_arch() {
+SimdArchId initial_arch() {
   const char* env = std::getenv("IMPSPH_SIMD");
   return env && *env ? arch_by_name(env) : best_arch();
 }
 
-std::atomic<Arch>& current_arch() {
-  static std::atomic<Arch> arch{initial_arch()};
+std::atomic<SimdArchId>& current_arch() {
+  static std::atomic<SimdArchId> arch{initial_arch()};
   return arch;
 }
 
@@ -185,17 +181,10 @@ void grad_div(Path path, const CellList<Real, Dim>& cells, const Kernel& kernel,
       GradDivEvaluator<Real, Dim>{in.vol, in.p, const_ptrs<Real, Dim>(in.u), out.grad, out.div});
 }
 
-SimdArchId simd_arch_id() {
-  switch (current_arch().load()) {
-    case Arch::avx512: return SimdArchId::avx512;
-    case Arch::avx2: return SimdArchId::avx2;
-    case Arch::sse2: return SimdArchId::sse2;
-    default: return SimdArchId::generic;
-  }
-}
+SimdArchId simd_arch_id() { return current_arch().load(); }
 
 std::string simd_arch() {
-  const Arch a = current_arch().load();
+  const SimdArchId a = current_arch().load();
   for (const auto& info : arch_table)
     if (info.arch == a) return info.name;
   return "unknown";
@@ -212,23 +201,16 @@ void set_simd_arch(const std::string& name) { current_arch().store(arch_by_name(
 
 template <class Real>
 std::size_t simd_width() {
-  switch (current_arch().load()) {
-#if IMPSPH_SIMD_X86
-    case Arch::avx512: return 64 / sizeof(Real);
-    case Arch::avx2: return 32 / sizeof(Real);
-    default: return 16 / sizeof(Real);
-#else
-    default: return xsimd::batch<Real, xsimd::default_arch>::size;
-#endif
-  }
+  // The register width: xsimd's batch types exist only for the archs this file is compiled for.
+  return with_simd_arch([](auto arch) -> std::size_t { return decltype(arch)::alignment() / sizeof(Real); });
 }
 
 #define IMPSPH_OPERATORS(REAL, DIM, PATH)                                                          \
-  template void gradient(PATH, const CellList<REAL, DIM>&, const WendlandC2<REAL, DIM>&,          \
+  template void gradient(PATH, const CellList<REAL, DIM>&, const SphKernel<REAL, DIM>&,          \
                          const ParticleView<REAL, DIM>&, const RateView<REAL, DIM>&, InputCheck);  \
-  template void divergence(PATH, const CellList<REAL, DIM>&, const WendlandC2<REAL, DIM>&,        \
+  template void divergence(PATH, const CellList<REAL, DIM>&, const SphKernel<REAL, DIM>&,        \
                            const ParticleView<REAL, DIM>&, const RateView<REAL, DIM>&, InputCheck); \
-  template void grad_div(PATH, const CellList<REAL, DIM>&, const WendlandC2<REAL, DIM>&,          \
+  template void grad_div(PATH, const CellList<REAL, DIM>&, const SphKernel<REAL, DIM>&,          \
                          const ParticleView<REAL, DIM>&, const RateView<REAL, DIM>&, InputCheck);
 
 #define IMPSPH_OPERATORS_PATHS(REAL, DIM) \

@@ -1,14 +1,14 @@
 #pragma once
-// The SIMD sweeps the library compiles: every operator evaluator with the Wendland kernel, float
+// The SIMD sweeps the library compiles: every operator evaluator with SphKernel, float
 // and double, 2D and 3D (IMPSPH_OPERATOR_SWEEPS(IMPSPH_SWEEP_DECLARE) in operators.cpp,
 // IMPSPH_OPERATOR_SWEEPS(IMPSPH_SWEEP_INSTANTIATE) in the per-arch sweep_instances.cpp).
 #include "impsph/evaluators.hpp"
 #include "impsph/sweep.hpp"
-#include "impsph/wendland.hpp"
+#include "impsph/operators.hpp"
 
 namespace impsph::instances {
 template <class Real, int Dim>
-using W = WendlandC2<Real, Dim>;
+using W = SphKernel<Real, Dim>;
 using W_f2 = W<float, 2>;
 using W_f3 = W<float, 3>;
 using W_d2 = W<double, 2>;

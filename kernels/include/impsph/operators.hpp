@@ -4,7 +4,7 @@
 // Path tags select the implementation: ScalarPath is the plain reference loop; SimdPath runs the
 // xsimd loop compiled for several architectures and picked at run time (simd_arch()). Both are
 // policies of one traversal (pair_loop.hpp). The kernel is a template parameter (any struct with
-// the kernel interface, wendland.hpp); the library instantiates the operators for WendlandC2, a
+// the kernel interface, wendland.hpp); the library instantiates the operators for SphKernel, a
 // host code runs other kernels or its own pair physics with sweep.hpp.
 // Inputs are read for all n_total particles (owned and ghosts), outputs written for the n_owned.
 //
@@ -21,6 +21,11 @@
 #include "impsph/wendland.hpp"
 
 namespace impsph {
+
+// The kernel the library compiles its operators and SIMD sweeps for (operators.cpp,
+// sweep_instances.hpp) and the driver's model uses: the one place it is named.
+template <class Real, int Dim>
+using SphKernel = WendlandC2<Real, Dim>;
 
 struct ScalarPath {};
 struct SimdPath {};

@@ -39,12 +39,9 @@
 
 namespace impsph {
 
-#if defined(__x86_64__) || defined(_M_X64)
-#define IMPSPH_FOR_EACH_SIMD_ARCH(M, ...) \
-  M(xsimd::avx512bw, __VA_ARGS__) M(xsimd::fma3<xsimd::avx2>, __VA_ARGS__) M(xsimd::sse2, __VA_ARGS__)
-#else
-#define IMPSPH_FOR_EACH_SIMD_ARCH(M, ...) M(xsimd::default_arch, __VA_ARGS__)
-#endif
+// M(xsimd type, ...) for every arch of IMPSPH_EACH_SIMD_ARCH (simd_arch.hpp).
+#define IMPSPH_SIMD_ARCH_TYPE_(ID, NAME, TYPE, TEST, M, ...) M(TYPE, __VA_ARGS__)
+#define IMPSPH_FOR_EACH_SIMD_ARCH(M, ...) IMPSPH_EACH_SIMD_ARCH(IMPSPH_SIMD_ARCH_TYPE_, M, __VA_ARGS__)
 
 #define IMPSPH_SWEEP_SIGNATURE_(ARCH, REAL, DIM, KERNEL, EVAL)                                         \
   void impsph::SimdSweep::operator()<ARCH, REAL, DIM, KERNEL, EVAL>(                                    \
