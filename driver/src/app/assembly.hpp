@@ -12,7 +12,7 @@
 
 #include <fmt/format.h>
 
-#include "impsph/wendland.hpp"
+#include "impsph/operators.hpp"
 
 #include "app/run_config.hpp"
 #include "parallel/collective.hpp"
@@ -32,7 +32,7 @@ struct Assembly {
     for (std::size_t i = 0; i < particles.size(); ++i) particles.ids()[i] = std::uint32_t(first_ + i);
     particles.set_distribution(make_distribution<Real, Dim>(comm, scene.domain, c.neighbours.rebalance_threshold));
     try {
-      const WendlandC2<Real, Dim> kernel{Real(scene.h)};
+      const SphKernel<Real, Dim> kernel{Real(scene.h)};
     } catch (const std::invalid_argument& e) {
       throw std::invalid_argument(fmt::format("the scene's smoothing length h = {:.6g} (--hdx {} times dx = {:.6g}) "
                                               "gives no usable kernel in {}D {} precision: {}",

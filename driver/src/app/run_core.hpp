@@ -54,24 +54,21 @@ class RunCore : public RunObserver<Real, Dim>, public Persistent {
   RunCore(const RunConfig& cfg, const CheckpointReader* ck, std::vector<std::string> warnings)
       : cfg_(cfg),
         run_(cfg),
-        energy_(run_.scene.c0, run_.scene.length),
-        residuals_(cfg.output.log_residuals),
-        errors_(run_.scene.exact, run_.scene.c0, run_.scene.length),
+        tables_(make_tables<RunTables<Real, Dim>>({cfg_.output, run_.scene})),
         vtk_(cfg.output.out, cfg.output.vtk_every),
         state_(*run_.loop),
         warnings_(std::move(warnings)),
         warnings_shown_(warnings_.size()) {
     RunLoop<Real, Dim>& loop = *run_.loop;
     if (!comm().root())
-      for (Table* t : std::initializer_list<Table*>{&energy_, &solver_, &residuals_, &errors_}) t->mute();
-    for (RunObserver<Real, Dim>* o :
-         std::initializer_list<RunObserver<Real, Dim>*>{&energy_, &solver_, &residuals_, &errors_, &vtk_, this})
-      loop.observe(o);
+      for (Table* t : all_tables()) t->mute();
+    std::apply([&](auto&... t) { (loop.observe(&t), ...); }, tables_);
+    loop.observe(&vtk_);
+    loop.observe(this);
     if (ck) {
       for (Persistent* p : parts()) p->restore(*ck);
     } else {
-      energy_.start(loop);
-      errors_.start(loop);
+      std::apply([&](auto&... t) { (start_table(t, loop), ...); }, tables_);
     }
     // The scene's numbers, at its initial state (a restart's scene was checked when its run began;
     // what a checkpoint restores is checked by its reader and by the first step).
@@ -160,7 +157,8 @@ class RunCore : public RunObserver<Real, Dim>, public Persistent {
   }
   // A table's content so far (header and rows): energy.csv, solver.csv, ...
   std::string table_text(RunFile f) const {
-    for (const Table* t : std::initializer_list<const Table*>{&energy_, &solver_, &residuals_, &errors_})
+    const auto list = std::apply([](const auto&... t) { return std::vector<const Table*>{&t...}; }, tables_);
+    for (const Table* t : list)
       if (t->file() == file_name(f)) return t->content();
     return "";
   }
@@ -173,12 +171,36 @@ class RunCore : public RunObserver<Real, Dim>, public Persistent {
  protected:
   const Communicator& comm() const { return run_.particles.comm(); }
 
-  std::vector<Persistent*> parts() { return {&state_, &energy_, &solver_, &residuals_, &errors_, &vtk_, this}; }
+  // The checkpoint's parts, in the order they are saved.
+  std::vector<Persistent*> parts() {
+    std::vector<Persistent*> p{&state_};
+    for (Table* t : all_tables()) p.push_back(t);
+    p.push_back(&vtk_);
+    p.push_back(this);
+    return p;
+  }
+  std::vector<Table*> all_tables() {
+    return std::apply([](auto&... t) { return std::vector<Table*>{&t...}; }, tables_);
+  }
+  // The tables this run writes files of.
   std::vector<Table*> tables() {
-    std::vector<Table*> t{&energy_, &solver_};
-    if (residuals_.enabled()) t.push_back(&residuals_);
-    if (errors_.enabled()) t.push_back(&errors_);
+    std::vector<Table*> t;
+    for (Table* x : all_tables())
+      if (x->enabled()) t.push_back(x);
     return t;
+  }
+  // A fresh run's row of step 0, for the tables that have one.
+  template <class T>
+  static void start_table(T& t, const RunLoop<Real, Dim>& loop) {
+    if constexpr (has_start<T>(0)) t.start(loop);
+  }
+  template <class T>
+  static constexpr auto has_start(int) -> decltype(std::declval<T&>().start(std::declval<const RunLoop<Real, Dim>&>()), true) {
+    return true;
+  }
+  template <class T>
+  static constexpr bool has_start(...) {
+    return false;
   }
 
   // The scene and model as numbers a run can work with: a finite pressure scale and energy, and
@@ -193,7 +215,7 @@ class RunCore : public RunObserver<Real, Dim>, public Persistent {
           sc.c0, cfg_.scene.mach, scale, run_.loop->ledger.E0, sizeof(Real) == 4 ? "float" : "double"));
     Particles<Real, Dim>& P = run_.particles;
     CellListOptions<Real, Dim> opt;
-    opt.radius = WendlandC2<Real, Dim>(Real(sc.h)).support;
+    opt.radius = SphKernel<Real, Dim>(Real(sc.h)).support;
     for (int d = 0; d < Dim; ++d) {
       opt.boundary[d] = sc.domain.boundary[std::size_t(d)];
       opt.lo[d] = Real(sc.domain.lo[std::size_t(d)]);
@@ -401,10 +423,11 @@ class RunCore : public RunObserver<Real, Dim>, public Persistent {
 
   RunConfig cfg_;
   Assembly<Real, Dim> run_;
-  EnergyTable<Real, Dim> energy_;
-  SolverTable<Real, Dim> solver_;
-  ResidualLog<Real, Dim> residuals_;
-  ErrorTable<Real, Dim> errors_;
+  RunTables<Real, Dim> tables_;
+  EnergyTable<Real, Dim>& energy_ = std::get<EnergyTable<Real, Dim>>(tables_);
+  SolverTable<Real, Dim>& solver_ = std::get<SolverTable<Real, Dim>>(tables_);
+  ResidualLog<Real, Dim>& residuals_ = std::get<ResidualLog<Real, Dim>>(tables_);
+  ErrorTable<Real, Dim>& errors_ = std::get<ErrorTable<Real, Dim>>(tables_);
   VtkSeries<Real, Dim> vtk_;
   RunState<Real, Dim> state_;
   std::string status_ = "running", message_;

@@ -37,7 +37,7 @@ namespace {
 template <class Real, int Dim>
 class Simulation final : public RunCore<Real, Dim>, public SteppedRun {
   using Core = RunCore<Real, Dim>;
-  using Core::cfg_, Core::run_, Core::energy_, Core::solver_, Core::residuals_, Core::errors_, Core::vtk_,
+  using Core::cfg_, Core::run_, Core::vtk_,
       Core::status_, Core::message_, Core::warnings_, Core::warnings_shown_, Core::code_, Core::wall0_, Core::comm,
       Core::tables, Core::parts, Core::fail, Core::judge_result, Core::state_drift, Core::total_particles;
 

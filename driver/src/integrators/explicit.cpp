@@ -220,24 +220,20 @@ class Symplectic final : public ExplicitIntegrator<M> {
 }  // namespace
 
 template <class Real, int Dim>
-std::unique_ptr<Integrator<Real, Dim>> make_explicit(const std::string& scheme, const IntegratorSpec& spec,
-                                                     Particles<Real, Dim>& P) {
-  return with_model<Real, Dim>(spec.model, [&](const auto& model) -> std::unique_ptr<Integrator<Real, Dim>> {
-    using M = std::decay_t<decltype(model)>;
-    if (scheme == "symplectic") return std::make_unique<Symplectic<M>>(model, spec, P);
-    if (scheme == "heun") return std::make_unique<Heun<M>>(model, spec, P);
-    if (scheme == "rk4") return std::make_unique<Rk4<M>>(model, spec, P);
-    throw std::invalid_argument("unknown explicit scheme '" + scheme + "'");
-  });
+std::unique_ptr<Integrator<Real, Dim>> make_symplectic(const IntegratorSpec& spec, Particles<Real, Dim>& P) {
+  return make_scheme<Symplectic>(spec, P);
+}
+template <class Real, int Dim>
+std::unique_ptr<Integrator<Real, Dim>> make_heun(const IntegratorSpec& spec, Particles<Real, Dim>& P) {
+  return make_scheme<Heun>(spec, P);
+}
+template <class Real, int Dim>
+std::unique_ptr<Integrator<Real, Dim>> make_rk4(const IntegratorSpec& spec, Particles<Real, Dim>& P) {
+  return make_scheme<Rk4>(spec, P);
 }
 
-template std::unique_ptr<Integrator<float, 2>> make_explicit(const std::string&, const IntegratorSpec&,
-                                                             Particles<float, 2>&);
-template std::unique_ptr<Integrator<float, 3>> make_explicit(const std::string&, const IntegratorSpec&,
-                                                             Particles<float, 3>&);
-template std::unique_ptr<Integrator<double, 2>> make_explicit(const std::string&, const IntegratorSpec&,
-                                                              Particles<double, 2>&);
-template std::unique_ptr<Integrator<double, 3>> make_explicit(const std::string&, const IntegratorSpec&,
-                                                              Particles<double, 3>&);
+IMPSPH_SCHEME_FACTORY(make_symplectic)
+IMPSPH_SCHEME_FACTORY(make_heun)
+IMPSPH_SCHEME_FACTORY(make_rk4)
 
 }  // namespace impsph

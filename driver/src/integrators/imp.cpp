@@ -290,23 +290,23 @@ class ImpIntegrator final : public Integrator<typename M::real_type, M::dim> {
   Powers last_powers_;
 };
 
+template <class M>
+using ImpGeometric = ImpIntegrator<M, GeometricMidpoint>;
+template <class M>
+using ImpArithmetic = ImpIntegrator<M, ArithmeticMidpoint>;
+
 }  // namespace
 
 template <class Real, int Dim>
-std::unique_ptr<Integrator<Real, Dim>> make_imp(const std::string& rule, const IntegratorSpec& spec,
-                                                Particles<Real, Dim>& P) {
-  return with_model<Real, Dim>(spec.model, [&](const auto& model) -> std::unique_ptr<Integrator<Real, Dim>> {
-    using M = std::decay_t<decltype(model)>;
-    if (rule == GeometricMidpoint::scheme) return std::make_unique<ImpIntegrator<M, GeometricMidpoint>>(model, spec, P);
-    return std::make_unique<ImpIntegrator<M, ArithmeticMidpoint>>(model, spec, P);
-  });
+std::unique_ptr<Integrator<Real, Dim>> make_imp_geometric(const IntegratorSpec& spec, Particles<Real, Dim>& P) {
+  return make_scheme<ImpGeometric>(spec, P);
+}
+template <class Real, int Dim>
+std::unique_ptr<Integrator<Real, Dim>> make_imp_arithmetic(const IntegratorSpec& spec, Particles<Real, Dim>& P) {
+  return make_scheme<ImpArithmetic>(spec, P);
 }
 
-template std::unique_ptr<Integrator<float, 2>> make_imp(const std::string&, const IntegratorSpec&, Particles<float, 2>&);
-template std::unique_ptr<Integrator<float, 3>> make_imp(const std::string&, const IntegratorSpec&, Particles<float, 3>&);
-template std::unique_ptr<Integrator<double, 2>> make_imp(const std::string&, const IntegratorSpec&,
-                                                         Particles<double, 2>&);
-template std::unique_ptr<Integrator<double, 3>> make_imp(const std::string&, const IntegratorSpec&,
-                                                         Particles<double, 3>&);
+IMPSPH_SCHEME_FACTORY(make_imp_geometric)
+IMPSPH_SCHEME_FACTORY(make_imp_arithmetic)
 
 }  // namespace impsph

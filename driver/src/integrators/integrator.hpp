@@ -84,7 +84,26 @@ struct SchemeEntry {
   bool implicit;  // takes the fixed-point options (--solver, --tol, ...)
   const char* description;
 };
+// Made from IMPSPH_EACH_SCHEME (registry.cpp).
 const std::vector<SchemeEntry>& schemes();
+
+// A scheme's factory, make_NAME<Real, Dim>(spec, P), is a function template in the scheme's file
+// that IMPSPH_SCHEME_FACTORY(make_NAME) instantiates there for every precision and dimension.
+#define IMPSPH_SCHEME_FACTORY_(MAKE, REAL, DIM) \
+  template std::unique_ptr<Integrator<REAL, DIM>> MAKE(const IntegratorSpec&, Particles<REAL, DIM>&);
+#define IMPSPH_SCHEME_FACTORY(MAKE)                                                                      \
+  IMPSPH_SCHEME_FACTORY_(MAKE, float, 2)                                                                 \
+  IMPSPH_SCHEME_FACTORY_(MAKE, float, 3) IMPSPH_SCHEME_FACTORY_(MAKE, double, 2)                         \
+  IMPSPH_SCHEME_FACTORY_(MAKE, double, 3)
+
+// Scheme<M> (a class template over the model bundle, constructed from (model, spec, P)) for the
+// spec's model: the body of most factories.
+template <template <class> class Scheme, class Real, int Dim>
+std::unique_ptr<Integrator<Real, Dim>> make_scheme(const IntegratorSpec& spec, Particles<Real, Dim>& P) {
+  return with_model<Real, Dim>(spec.model, [&](const auto& model) -> std::unique_ptr<Integrator<Real, Dim>> {
+    return std::make_unique<Scheme<std::decay_t<decltype(model)>>>(model, spec, P);
+  });
+}
 
 template <class Real, int Dim>
 std::unique_ptr<Integrator<Real, Dim>> make_integrator(const IntegratorSpec& spec, Particles<Real, Dim>& P);

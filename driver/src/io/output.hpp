@@ -73,13 +73,25 @@ class SpaceReserve {
 inline constexpr const char* reserve_file_name = ".impsph.reserve";
 inline constexpr std::size_t summary_reserve_bytes = 16 * 1024;  // a final summary is 3-4 KiB
 
-// The files a run writes in its directory besides its checkpoints and vtk/ snapshots. This is
-// the one list of them: every writer takes its file's name from here (a Table is made with a
-// RunFile, not a free name), and run_files() lists these names, so --overwrite removes every
-// file a run can write and a new writer cannot be left out.
-enum class RunFile { summary, energy, solver, residuals, errors, pvd, count };
+// The files a run writes in its directory besides its checkpoints and vtk/ snapshots, one line
+// each: X(RunFile id, file name). This is the one list of them: every writer takes its file's
+// name from here (a Table is made with a RunFile, not a free name), and run_files() lists these
+// names, so --overwrite removes every file a run can write and a new writer cannot be left out.
+#define IMPSPH_EACH_RUN_FILE(X) \
+  X(summary, "summary.json")    \
+  X(energy, "energy.csv")       \
+  X(solver, "solver.csv")       \
+  X(residuals, "residuals.csv") \
+  X(errors, "error.csv")        \
+  X(pvd, "particles.pvd")
+
+#define IMPSPH_RUN_FILE_ID_(ID, NAME) ID,
+enum class RunFile { IMPSPH_EACH_RUN_FILE(IMPSPH_RUN_FILE_ID_) count };
+#undef IMPSPH_RUN_FILE_ID_
+#define IMPSPH_RUN_FILE_NAME_(ID, NAME) NAME,
 inline constexpr std::array<const char*, std::size_t(RunFile::count)> run_file_names{
-    "summary.json", "energy.csv", "solver.csv", "residuals.csv", "error.csv", "particles.pvd"};
+    IMPSPH_EACH_RUN_FILE(IMPSPH_RUN_FILE_NAME_)};
+#undef IMPSPH_RUN_FILE_NAME_
 inline const char* file_name(RunFile f) { return run_file_names[std::size_t(f)]; }
 
 // The checkpoint file of a step, and the step of a checkpoint file name (-1: not one).

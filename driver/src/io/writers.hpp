@@ -24,12 +24,15 @@
 #include <cstring>
 #include <filesystem>
 #include <string>
+#include <tuple>
+#include <utility>
 #include <vector>
 
 #include <fmt/format.h>
 
 #include "io/checkpoint.hpp"
 #include "io/output.hpp"
+#include "io/settings.hpp"
 #include "parallel/collective.hpp"
 #include "particles/distribution.hpp"
 #include "run/run_loop.hpp"
@@ -53,6 +56,12 @@ inline constexpr const char* solver_header =
 inline constexpr const char* residual_header = "step,iter,residual";
 inline constexpr const char* error_header = "step,t,t_c0,u_l2,rho_l2";
 
+// What a run's tables are made from.
+struct TableInputs {
+  const OutputSettings& output;
+  const Scene& scene;
+};
+
 // A table of the run, appended to its file (buffered until flush()). A checkpoint records its
 // length and checksum; a restart finds that prefix in the checkpointed run's file and continues
 // after it, so the continued table equals the uninterrupted run's byte for byte.
@@ -64,6 +73,8 @@ class Table : public Persistent {
   }
   // Not this rank's file (distributed runs: rank 0 writes the tables).
   void mute() { muted_ = true; }
+  // Whether this run writes the file at all.
+  virtual bool enabled() const { return true; }
   const std::string& file() const { return file_; }
   // The header and the rows so far (those written to the file and those still buffered).
   std::string content() const { return rows_.read_content(); }
@@ -99,8 +110,8 @@ class Table : public Persistent {
 template <class Real, int Dim>
 class EnergyTable final : public Table, public RunObserver<Real, Dim> {
  public:
-  // time_unit: t_c0 = t / time_unit.
-  explicit EnergyTable(double c0, double length) : Table(RunFile::energy, energy_header), c0_(c0), length_(length) {}
+  explicit EnergyTable(const TableInputs& in)
+      : Table(RunFile::energy, energy_header), c0_(in.scene.c0), length_(in.scene.length) {}
   // The row of step 0 (a fresh run).
   void start(const RunLoop<Real, Dim>& loop) { row(loop, 0.0, Powers{}, 0, 0.0); }
   void on_step(const RunLoop<Real, Dim>& loop, const StepReport& r, double dt) override {
@@ -123,7 +134,7 @@ class EnergyTable final : public Table, public RunObserver<Real, Dim> {
 template <class Real, int Dim>
 class SolverTable final : public Table, public RunObserver<Real, Dim> {
  public:
-  SolverTable() : Table(RunFile::solver, solver_header) {}
+  explicit SolverTable(const TableInputs&) : Table(RunFile::solver, solver_header) {}
   void on_step(const RunLoop<Real, Dim>& loop, const StepReport& r, double dt) override {
     add_row(fmt::format("{},{},{},{:.9e},{:.9e},{:.9e},{},{:.17g},{},{},{},{:.17g},{},{},{}", loop.clock.step, r.iters,
                         r.sweeps, r.residual, r.residual_max, r.residual_power, r.converged ? 1 : 0, r.relax_factor,
@@ -135,14 +146,15 @@ class SolverTable final : public Table, public RunObserver<Real, Dim> {
 template <class Real, int Dim>
 class ResidualLog final : public Table, public RunObserver<Real, Dim> {
  public:
-  explicit ResidualLog(bool enabled) : Table(RunFile::residuals, residual_header), enabled_(enabled) {}
+  explicit ResidualLog(const TableInputs& in)
+      : Table(RunFile::residuals, residual_header), enabled_(in.output.log_residuals) {}
   void on_iteration(long step, int it, double r) override {
     if (enabled_) add_row(fmt::format("{},{},{:.9e}", step, it, r));
   }
   // The rows of a completed step (rejected attempts included) are kept; an interrupted one's
   // are dropped with rollback().
   void on_step(const RunLoop<Real, Dim>&, const StepReport&, double) override { commit(); }
-  bool enabled() const { return enabled_; }
+  bool enabled() const override { return enabled_; }
 
  private:
   bool enabled_;
@@ -176,9 +188,9 @@ std::array<double, 2> solution_errors(const Particles<Real, Dim>& P, const Model
 template <class Real, int Dim>
 class ErrorTable final : public Table, public RunObserver<Real, Dim> {
  public:
-  ErrorTable(ExactSolution exact, double c0, double length)
-      : Table(RunFile::errors, error_header), exact_(std::move(exact)), c0_(c0), length_(length) {}
-  bool enabled() const { return bool(exact_); }
+  explicit ErrorTable(const TableInputs& in)
+      : Table(RunFile::errors, error_header), exact_(in.scene.exact), c0_(in.scene.c0), length_(in.scene.length) {}
+  bool enabled() const override { return bool(exact_); }
   // The row of step 0 (a fresh run).
   void start(const RunLoop<Real, Dim>& loop) {
     if (enabled()) row(loop);
@@ -354,6 +366,21 @@ class VtkSeries final : public Persistent, public RunObserver<Real, Dim> {
   AppendedFile pvd_;
   std::array<std::uint64_t, 2> saved_{};
 };
+
+// The run's tables, the one list of them: RunCore (app/run_core.hpp) makes each from the
+// TableInputs, observes it, mutes it off rank 0, checkpoints it, starts it (its start(loop), if
+// it has one: the row of step 0) and creates or resumes its file.
+template <class Real, int Dim>
+using RunTables = std::tuple<EnergyTable<Real, Dim>, SolverTable<Real, Dim>, ResidualLog<Real, Dim>, ErrorTable<Real, Dim>>;
+
+template <class Tables, std::size_t... I>
+Tables make_tables(const TableInputs& in, std::index_sequence<I...>) {
+  return Tables(((void)I, in)...);
+}
+template <class Tables>
+Tables make_tables(const TableInputs& in) {
+  return make_tables<Tables>(in, std::make_index_sequence<std::tuple_size_v<Tables>>{});
+}
 
 // The run loop's own state: clock, ledger, statistics, and the carried particle fields by name.
 template <class Real, int Dim>

@@ -17,7 +17,7 @@
 
 #include "impsph/reduce.hpp"
 #include "parallel/communicator.hpp"
-#include "impsph/wendland.hpp"
+#include "impsph/operators.hpp"
 #include "model/eos.hpp"
 #include "model/rates.hpp"
 #include "model/terms.hpp"
@@ -54,7 +54,7 @@ template <class Real, int Dim, class Eos>
 struct PressureModel {
   using real_type = Real;
   static constexpr int dim = Dim;
-  using Kernel = WendlandC2<Real, Dim>;
+  using Kernel = SphKernel<Real, Dim>;
 
   PressureModel(const Eos& e, Real h) : eos(e), kernel(h) {}
 

@@ -4,16 +4,24 @@
 
 namespace impsph {
 
-Scene normal_impact(const SceneParams&);
-Scene acoustic_wave(const SceneParams&);
-Scene taylor_green(const SceneParams&);
+// The scenes, one line each: X(function (Scene NAME(const SceneParams&) in scenes/NAME.cpp), name
+// (the command's scene), description, (the options only it takes)). The list, the choices and
+// make_scene are made from it.
+#define IMPSPH_EACH_SCENE(X)                                                                                  \
+  X(normal_impact, "normal-impact", "two halves of a square of fluid hitting each other head on", ())         \
+  X(acoustic_wave, "acoustic-wave", "a standing sound wave in a periodic box", ("amplitude", "mode"))          \
+  X(taylor_green, "taylor-green", "the inviscid Taylor-Green vortex in the periodic unit square", ())
+
+#define IMPSPH_SCENE_DECLARE_(MAKE, NAME, DESCRIPTION, OPTIONS) Scene MAKE(const SceneParams&);
+IMPSPH_EACH_SCENE(IMPSPH_SCENE_DECLARE_)
+#undef IMPSPH_SCENE_DECLARE_
 
 const std::vector<SceneEntry>& scenes() {
-  static const std::vector<SceneEntry> list = {
-      {"normal-impact", "two halves of a square of fluid hitting each other head on", normal_impact, {}},
-      {"acoustic-wave", "a standing sound wave in a periodic box", acoustic_wave, {"amplitude", "mode"}},
-      {"taylor-green", "the inviscid Taylor-Green vortex in the periodic unit square", taylor_green, {}},
-  };
+#define IMPSPH_SCENE_OPTIONS_(...) {__VA_ARGS__}
+#define IMPSPH_SCENE_ENTRY_(MAKE, NAME, DESCRIPTION, OPTIONS) {NAME, DESCRIPTION, MAKE, IMPSPH_SCENE_OPTIONS_ OPTIONS},
+  static const std::vector<SceneEntry> list = {IMPSPH_EACH_SCENE(IMPSPH_SCENE_ENTRY_)};
+#undef IMPSPH_SCENE_ENTRY_
+#undef IMPSPH_SCENE_OPTIONS_
   return list;
 }
 

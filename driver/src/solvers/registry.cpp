@@ -4,19 +4,24 @@
 
 namespace impsph {
 
-template <class Real>
-std::unique_ptr<FixedPointSolver<Real>> make_relaxation(const SolverSettings&);
-template <class Real>
-std::unique_ptr<FixedPointSolver<Real>> make_anderson(const SolverSettings&, FieldStore<Real>&, int);
-template <class Real>
-std::unique_ptr<FixedPointSolver<Real>> make_newton(const SolverSettings&, FieldStore<Real>&, int);
+// The solvers, one line each: X(name (--solver), factory, description). The factory is
+// make_NAME<Real>(settings, store, components) in the solver's file, instantiated there for float
+// and double; the list, the choices of --solver and make_solver are made from this line.
+#define IMPSPH_EACH_SOLVER(X)                                                                         \
+  X("relax", make_relaxation, "relaxation z <- f z + (1 - f) G(z) (--relax, --alpha, --mindec, --inc)") \
+  X("anderson", make_anderson, "Anderson acceleration, type II (--anderson-depth, --anderson-damping)")  \
+  X("newton", make_newton, "Jacobian-free Newton-Krylov, GMRES with Eisenstat-Walker forcing (--krylov-dim)")
+
+#define IMPSPH_SOLVER_DECLARE_(NAME, MAKE, DESCRIPTION) \
+  template <class Real>                                  \
+  std::unique_ptr<FixedPointSolver<Real>> MAKE(const SolverSettings&, FieldStore<Real>&, int);
+IMPSPH_EACH_SOLVER(IMPSPH_SOLVER_DECLARE_)
+#undef IMPSPH_SOLVER_DECLARE_
 
 const std::vector<SolverEntry>& solvers() {
-  static const std::vector<SolverEntry> list = {
-      {"relax", "relaxation z <- f z + (1 - f) G(z) (--relax, --alpha, --mindec, --inc)"},
-      {"anderson", "Anderson acceleration, type II (--anderson-depth, --anderson-damping)"},
-      {"newton", "Jacobian-free Newton-Krylov, GMRES with Eisenstat-Walker forcing (--krylov-dim)"},
-  };
+#define IMPSPH_SOLVER_ENTRY_(NAME, MAKE, DESCRIPTION) {NAME, DESCRIPTION},
+  static const std::vector<SolverEntry> list = {IMPSPH_EACH_SOLVER(IMPSPH_SOLVER_ENTRY_)};
+#undef IMPSPH_SOLVER_ENTRY_
   return list;
 }
 
@@ -42,9 +47,10 @@ std::vector<std::string> preconditioner_names() { return names_of(preconditioner
 
 template <class Real>
 std::unique_ptr<FixedPointSolver<Real>> make_solver(const SolverSettings& s, FieldStore<Real>& store, int components) {
-  if (s.solver == "relax") return make_relaxation<Real>(s);
-  if (s.solver == "anderson") return make_anderson<Real>(s, store, components);
-  if (s.solver == "newton") return make_newton<Real>(s, store, components);
+#define IMPSPH_SOLVER_MAKE_(NAME, MAKE, DESCRIPTION) \
+  if (s.solver == NAME) return MAKE<Real>(s, store, components);
+  IMPSPH_EACH_SOLVER(IMPSPH_SOLVER_MAKE_)
+#undef IMPSPH_SOLVER_MAKE_
   throw std::invalid_argument("unknown fixed-point solver '" + s.solver + "'");
 }
 

@@ -46,11 +46,11 @@ class RelaxationSolver final : public FixedPointSolver<Real> {
 }  // namespace
 
 template <class Real>
-std::unique_ptr<FixedPointSolver<Real>> make_relaxation(const SolverSettings& s) {
+std::unique_ptr<FixedPointSolver<Real>> make_relaxation(const SolverSettings& s, FieldStore<Real>&, int) {
   return std::make_unique<RelaxationSolver<Real>>(s);
 }
 
-template std::unique_ptr<FixedPointSolver<float>> make_relaxation(const SolverSettings&);
-template std::unique_ptr<FixedPointSolver<double>> make_relaxation(const SolverSettings&);
+template std::unique_ptr<FixedPointSolver<float>> make_relaxation(const SolverSettings&, FieldStore<float>&, int);
+template std::unique_ptr<FixedPointSolver<double>> make_relaxation(const SolverSettings&, FieldStore<double>&, int);
 
 }  // namespace impsph
