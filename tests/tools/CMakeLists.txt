@@ -32,3 +32,14 @@ set_tests_properties(Tools.BenchGate PROPERTIES TIMEOUT 60)
 
 # The README's numbers of the main job against docs/impact.csv.
 add_test(NAME Tools.ImpactNumbers COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_impact_numbers.py)
+
+# docs/architecture.md's "To add ..." table, done: a copy of the tree with a scratch EOS, scene,
+# solver, scheme and output file, each touching only the files its row names, built (the kernels
+# and the driver: about 3 minutes on 2 cores from cold, less with ccache) and run; then each
+# one-line registration left out in turn must make the run fail. Not in sanitized builds: it
+# checks the tree, not the build.
+if(TARGET impsph AND NOT IMPSPH_SANITIZE)
+  add_test(NAME Tools.AddVariants
+           COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tools/add_variants.py --work ${CMAKE_BINARY_DIR}/add_variants)
+  set_tests_properties(Tools.AddVariants PROPERTIES TIMEOUT 1500)
+endif()
