@@ -5,8 +5,10 @@
 
 The order, bottom first, is the one docs/architecture.md writes in its `<!-- layers: ... -->`
 line; files at the root of driver/src/ (errors.hpp) are below every folder, a sub-folder
-(model/eos/) belongs to its folder. Prints every include that goes up (or into a folder the order
-does not list) and exits 1 if there is one.
+(model/eos/) belongs to its folder. Each `<!-- apart: FOLDER HEADER -->` line there keeps a header
+out of a folder that is above it (the model does not include the neighbour search). Prints every
+include that goes up, into a folder the order does not list or into a header kept apart, and exits
+1 if there is one.
 """
 import argparse
 import os
@@ -24,8 +26,14 @@ def layer_order(architecture_md):
     return m.group(1).split()
 
 
-def violations(src, order):
-    """(file, include, why) of every include of a folder that is not below the file's own."""
+def apart_pairs(architecture_md):
+    """(folder, header) of every <!-- apart: FOLDER HEADER --> line."""
+    return [tuple(m.groups()) for m in re.finditer(r"<!-- apart: (\S+) (\S+) -->", architecture_md)]
+
+
+def violations(src, order, apart=()):
+    """(file, include, why) of every include of a folder that is not below the file's own, and of
+    a header kept apart from the file's folder."""
     rank = {name: k for k, name in enumerate(order)}
     found = []
     for base, _, files in os.walk(src):
@@ -44,6 +52,9 @@ def violations(src, order):
                 if "/" not in inc:
                     continue  # driver/src/errors.hpp, the bottom
                 target = inc.split("/")[0]
+                if (own, inc) in apart:
+                    found.append((rel, inc, f"{own}/ is kept apart from {inc}"))
+                    continue
                 if target == "impsph" or target == own:
                     continue  # the kernels library; the folder itself
                 if target not in rank:
@@ -60,8 +71,9 @@ def main():
     p.add_argument("--root", default=ROOT, help="the repository")
     a = p.parse_args()
     with open(os.path.join(a.root, "docs", "architecture.md")) as f:
-        order = layer_order(f.read())
-    bad = violations(os.path.join(a.root, "driver", "src"), order)
+        doc = f.read()
+    order = layer_order(doc)
+    bad = violations(os.path.join(a.root, "driver", "src"), order, apart_pairs(doc))
     for rel, inc, why in bad:
         print(f"{rel}: #include \"{inc}\": {why}" if inc else f"{rel}: {why}")
     if bad:

@@ -40,6 +40,16 @@ class Layers(unittest.TestCase):
         self.assertIn(("e.hpp", "low/a.hpp", "driver/src is below low/"), bad)
         self.assertEqual(len(bad), 3, bad)  # high -> low, errors.hpp, impsph/ and low/sub -> low are fine
 
+    def test_a_header_kept_apart_is_found(self):
+        src = tree({"low/n.hpp": "", "low/p.hpp": "", "high/m.hpp": '#include "low/n.hpp"\n#include "low/p.hpp"\n'})
+        bad = check_layers.violations(src, ["low", "high"], [("high", "low/n.hpp")])
+        self.assertEqual(bad, [("high/m.hpp", "low/n.hpp", "high/ is kept apart from low/n.hpp")])
+        self.assertEqual(check_layers.violations(src, ["low", "high"]), [])
+
+    def test_the_model_is_kept_apart_from_the_neighbour_search(self):
+        with open(os.path.join(ROOT, "docs", "architecture.md")) as f:
+            self.assertIn(("model", "particles/neighbourhood.hpp"), check_layers.apart_pairs(f.read()))
+
     def test_the_order_is_the_architecture_docs(self):
         with open(os.path.join(ROOT, "docs", "architecture.md")) as f:
             order = check_layers.layer_order(f.read())

@@ -54,7 +54,7 @@ class ExplicitIntegrator : public Integrator<typename M::real_type, M::dim> {
     nb_.prepare(P, x);
     const std::size_t n = P.size();
     const auto& C = P;
-    model_.operators(nb_, P, x, u, vol_, p_, grad_, div_);
+    nb_.sweep(model_.kernel, P, x, u, vol_, p_, grad_, div_);
     const auto grad = P[grad_], a = P[a_];
     const auto uc = C[u];
     const Real *div = P[div_], *rho = P[rho_id], *vol = P[vol_], *p = P[p_];

@@ -149,7 +149,7 @@ class ImpIntegrator final : public Integrator<typename M::real_type, M::dim> {
     build_mid_state(P, dt, it);
     const VectorId<Dim>& xs = cfg_.positions == MidPositions::mid ? x_mid_ : P.x();
     nb_.prepare(P, xs);
-    model_.operators(nb_, P, xs, u_mid_, vol_, p_mid_, grad_, div_);
+    nb_.sweep(model_.kernel, P, xs, u_mid_, vol_, p_mid_, grad_, div_);
     last_ = rates_and_residuals(P, dt, last_powers_);
     evaluations_s_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }

@@ -6,9 +6,11 @@
 // and its energies E_k = sum m |u|^2 / 2, E_c = sum m e_c(rho).
 //
 // PressureModel bundles what the integrators need as one policy: the EOS, the kernel and the
-// operator pair. Integrators are templates over it and never name a concrete EOS; with_model()
-// picks the bundle for a ModelSpec, and Model is the same bundle behind a virtual interface for
-// the run loop and the output.
+// rates of the operator pair. Integrators are templates over it and never name a concrete EOS;
+// they run the sweep (<grad p>, <div u>) with the bundle's kernel through their own
+// Neighbourhood, which the model does not know of (as a pair evaluator knows nothing of the
+// neighbour list). with_model() picks the bundle for a ModelSpec, and Model is the same bundle
+// behind a virtual interface for the run loop and the output.
 #include <array>
 #include <cmath>
 #include <memory>
@@ -21,7 +23,6 @@
 #include "model/eos.hpp"
 #include "model/rates.hpp"
 #include "model/terms.hpp"
-#include "particles/neighbourhood.hpp"
 #include "particles/particles.hpp"
 
 namespace impsph {
@@ -60,18 +61,6 @@ struct PressureModel {
 
   double sound_speed() const { return double(eos.c0); }
   double reference_density() const { return double(eos.rho0); }
-
-  // <grad p> and <div u> at positions x with weights vol = m / rho_eff: one fused sweep (of the
-  // particles' fields: distributed, their ghosts are refreshed first).
-  void operators(Neighbourhood<Real, Dim>& nb, Particles<Real, Dim>& P, const VectorId<Dim>& x,
-                 const VectorId<Dim>& u, FieldId vol, FieldId p, const VectorId<Dim>& grad, FieldId div) const {
-    nb.sweep(kernel, P, x, u, vol, p, grad, div);
-  }
-  void operators(Neighbourhood<Real, Dim>& nb, const std::array<const Real*, Dim>& x,
-                 const std::array<const Real*, Dim>& u, const Real* vol, const Real* p,
-                 const std::array<Real*, Dim>& grad, Real* div, std::size_t n) const {
-    nb.sweep(kernel, x, u, vol, p, grad, div, n);
-  }
 
   // The rates and powers at particle i (model/rates.hpp).
   static void rates(const std::array<Real*, Dim>& grad, const Real* div, const Real* rho, std::size_t i,
