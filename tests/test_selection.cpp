@@ -11,6 +11,7 @@
 #include <gtest/gtest.h>
 #include <omp.h>
 
+#include "impsph/radix_select.hpp"
 #include "parallel/communicator.hpp"
 #include "parallel/selection.hpp"
 
@@ -78,6 +79,48 @@ TEST(RadixSelect, RefusesWhatItCannotOrderByBits) {
   v[10] = -1.0f;
   const auto q = serial_communicator().quantile(v.data(), v.size(), 0.01);  // rank 0: the smallest
   EXPECT_EQ(q[1], -1.0);
+}
+
+// The one algorithm (the kernels' rounds, which the distributed selection and the one above both
+// count for): several ranks at once, of values of either sign, by a plain serial count.
+template <class Real>
+void rounds_select_any_sign() {
+  std::vector<Real> v = residual_like<Real>(3000, 5u);
+  for (std::size_t i = 0; i < v.size(); i += 3) v[i] = -v[i];
+  v[7] = -std::numeric_limits<Real>::infinity();
+  using K = KeyOf<Real>;
+  const std::vector<unsigned long long> ranks{0, 1, 1500, 2999};
+  std::vector<long long> seen;
+  const std::vector<K> keys = radix_select_keys<K>(
+      ranks.size(),
+      [&](const RadixDigit<K>& digit, const std::vector<K>& prefix, std::vector<long long>& total) {
+        std::fill(total.begin(), total.end(), 0);
+        for (std::size_t q = 0; q < ranks.size(); ++q)
+          for (const Real x : v)
+            if (digit.matches(ordered_key(x), prefix[q])) ++total[q * radix_bins + digit.of(ordered_key(x))];
+      },
+      [&](const std::vector<long long>& total) {
+        seen.assign(total.begin(), total.begin() + long(radix_bins));
+        return ranks;
+      });
+  ASSERT_EQ(keys.size(), ranks.size());
+  long long counted = 0;
+  for (const long long c : seen) counted += c;
+  EXPECT_EQ(counted, (long long)v.size());  // the first round's counts: every value once
+  for (std::size_t q = 0; q < ranks.size(); ++q) {
+    std::vector<Real> sorted = v;
+    std::nth_element(sorted.begin(), sorted.begin() + long(ranks[q]), sorted.end());
+    EXPECT_EQ(from_ordered_key<Real>(keys[q]), sorted[ranks[q]]) << "rank " << ranks[q];
+  }
+  // Fewer ranks than queries stop after the first round.
+  EXPECT_TRUE((radix_select_keys<K>(2, [](const RadixDigit<K>&, const std::vector<K>&, std::vector<long long>&) {},
+                                    [](const std::vector<long long>&) { return std::vector<unsigned long long>{0}; })
+                   .empty()));
+}
+
+TEST(RadixSelect, RoundsSelectValuesOfEitherSign) {
+  rounds_select_any_sign<float>();
+  rounds_select_any_sign<double>();
 }
 
 }  // namespace

@@ -24,6 +24,8 @@
 #include <utility>
 #include <vector>
 
+#include "impsph/radix_select.hpp"
+
 namespace impsph::mpi {
 
 inline int comm_rank(MPI_Comm comm) {
@@ -62,51 +64,26 @@ inline double global_max(MPI_Comm comm, double v) {
   return t;
 }
 
-// The ordered key of a float or double: unsigned, and key(a) < key(b) iff a < b (for non-NaN;
-// NaNs order after +inf by sign bit pattern, -NaN before -inf).
-template <class Real>
-using KeyOf = std::conditional_t<sizeof(Real) == 4, std::uint32_t, std::uint64_t>;
-
-template <class Real>
-KeyOf<Real> ordered_key(Real v) {
-  using K = KeyOf<Real>;
-  static_assert(sizeof(K) == sizeof(Real));
-  K b;
-  std::memcpy(&b, &v, sizeof b);
-  constexpr K sign = K(1) << (8 * sizeof(K) - 1);
-  return (b & sign) ? K(~b) : K(b | sign);
-}
-
-template <class Real>
-Real from_ordered_key(KeyOf<Real> k) {
-  using K = KeyOf<Real>;
-  constexpr K sign = K(1) << (8 * sizeof(K) - 1);
-  const K b = (k & sign) ? K(k & ~sign) : K(~k);
-  Real v;
-  std::memcpy(&v, &b, sizeof v);
-  return v;
-}
+using impsph::from_ordered_key;
+using impsph::KeyOf;
+using impsph::ordered_key;
 
 // The core of the selections below: the values (v, group) = value_and_group(i) of all ranks, and
 // queries, each for the k-th smallest of one group. The ranks k are chosen after the first
 // round, from the groups' total counts (which that round's histograms give for free):
 // ranks(totals) returns one k per query (each below its group's total), or nothing to stop
 // (every rank gets the same totals, so all stop together). Collective; every rank gets the same
-// values.
+// values. The rounds are impsph/radix_select.hpp's; here each rank counts its own keys and the
+// counts are summed over the ranks (one allreduce a round that every rank waits for; 2048 counts
+// a query is still a small message).
 template <class Real, class KeyFn, class RankFn>
 std::vector<Real> radix_select(MPI_Comm comm, std::size_t n, const KeyFn& value_and_group, std::size_t groups,
                                const std::vector<int>& query_group, const RankFn& ranks) {
   using K = KeyOf<Real>;
-  constexpr int bits = int(8 * sizeof(K));
-  // 11-bit digits: 3 rounds for float, 6 for double (each round is one allreduce that every
-  // rank waits for; 2048 counts a query is still a small message).
-  constexpr int radix = 11, bins = 1 << radix;
   const std::size_t queries = query_group.size();
   std::vector<std::vector<std::size_t>> of_group(groups);
   for (std::size_t qi = 0; qi < queries; ++qi) of_group[std::size_t(query_group[qi])].push_back(qi);
-  std::vector<K> prefix(queries, 0);
-  std::vector<unsigned long long> k;
-  std::vector<long long> hist(queries * bins), total(queries * bins);
+  std::vector<long long> hist(queries * radix_bins);
   // Reused from call to call: a selection per fixed-point iteration should not fault in fresh pages.
   static thread_local std::vector<K> keys;
   static thread_local std::vector<int> grp;
@@ -117,40 +94,25 @@ std::vector<Real> radix_select(MPI_Comm comm, std::size_t n, const KeyFn& value_
     keys[i] = ordered_key<Real>(vg.first);
     grp[i] = vg.second;
   }
-  for (int done = 0; done < bits;) {
-    const int width = std::min(radix, bits - done), shift = bits - done - width;
+  const auto count = [&](const RadixDigit<K>& digit, const std::vector<K>& prefix, std::vector<long long>& total) {
     std::fill(hist.begin(), hist.end(), 0);
-    const K high = done ? K(~K(0) << (bits - done)) : K(0);
-    const K digit_mask = K((K(1) << width) - 1);
     for (std::size_t i = 0; i < n; ++i) {
       if (grp[i] < 0) continue;
       for (const std::size_t qi : of_group[std::size_t(grp[i])])
-        if ((keys[i] & high) == prefix[qi]) ++hist[qi * bins + std::size_t((keys[i] >> shift) & digit_mask)];
+        if (digit.matches(keys[i], prefix[qi])) ++hist[qi * radix_bins + digit.of(keys[i])];
     }
     MPI_Allreduce(hist.data(), total.data(), int(hist.size()), MPI_LONG_LONG, MPI_SUM, comm);
-    if (done == 0) {
-      std::vector<unsigned long long> totals(groups, 0);
-      for (std::size_t g = 0; g < groups; ++g)
-        if (!of_group[g].empty())
-          for (int b = 0; b < bins; ++b) totals[g] += (unsigned long long)total[of_group[g][0] * bins + std::size_t(b)];
-      k = ranks(totals);
-      if (k.size() != queries) return {};
-    }
-    for (std::size_t qi = 0; qi < queries; ++qi) {
-      unsigned long long below = 0;
-      int b = 0;
-      for (; b < (1 << width) - 1; ++b) {
-        const auto c = (unsigned long long)total[qi * bins + std::size_t(b)];
-        if (below + c > k[qi]) break;
-        below += c;
-      }
-      k[qi] -= below;
-      prefix[qi] |= K(K(b) << shift);
-    }
-    done += width;
-  }
-  std::vector<Real> out(queries);
-  for (std::size_t qi = 0; qi < queries; ++qi) out[qi] = from_ordered_key<Real>(prefix[qi]);
+  };
+  const auto group_ranks = [&](const std::vector<long long>& total) {
+    std::vector<unsigned long long> totals(groups, 0);
+    for (std::size_t g = 0; g < groups; ++g)
+      if (!of_group[g].empty())
+        for (std::size_t b = 0; b < radix_bins; ++b) totals[g] += (unsigned long long)total[of_group[g][0] * radix_bins + b];
+    return ranks(totals);
+  };
+  const std::vector<K> found = radix_select_keys<K>(queries, count, group_ranks);
+  std::vector<Real> out(found.size());
+  for (std::size_t qi = 0; qi < found.size(); ++qi) out[qi] = from_ordered_key<Real>(found[qi]);
   return out;
 }
 
