@@ -60,9 +60,9 @@ inline double step_work(long sweeps, const SolverWork& w) {
 // grow_after accepted steps, between dt_min and the requested dt. A doubling whose first attempt
 // is rejected doubles the wait before the next one (up to 64 grow_after), and an accepted
 // doubling resets it: a flow that holds a step size for long does not pay a failed attempt every
-// grow_after steps (at CFL 10 on the normal impact those were 14 % of the sweeps).
+// grow_after steps (their measured cost: docs/solver.md, "Every step converged").
 //
-// Goal cheapest: the step sizes dt_max / 2^k are levels, and each keeps the work per unit CFL
+// Goal cheapest: the step sizes dt_max / 2^k are levels, and each keeps the work per h/c0 of
 // time of its last whole step there. After the wait a step probes a neighbouring level (the
 // larger step first, the smaller one at the requested CFL or after a larger one lost); the probe
 // is kept if its work per time is no more than the level it left, else the step goes back and the
@@ -94,8 +94,8 @@ class StepController {
   // forward, would need more than hopeless_margin times max_iters to reach tol (a margin:
   // Anderson's and Newton's rates vary, and a wrong verdict costs a retry at half the step). An
   // adaptive run then rejects the attempt at once instead of spending the rest of the budget on
-  // a step it would retry. Measured at requested CFL 10 on the normal impact (nx 100, Anderson):
-  // margins 2, 1.5, 1.25, 1 cost 2412, 2412, 2328, 2293 sweeps with the same accepted steps.
+  // a step it would retry. The margin is the measured one of docs/solver.md ("Every step
+  // converged"): the fewest sweeps with the same accepted steps.
   static constexpr double hopeless_margin = 1.25;
   bool hopeless(int it, double residual) {
     if (it == 0) best_.clear();

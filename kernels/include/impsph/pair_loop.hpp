@@ -113,8 +113,9 @@ struct BroadcastLoader {
 
 // Whether the SIMD traversal of Dim dimensions runs over the cluster list (lanes are W particles
 // i, candidates broadcast) rather than over the pair list (lanes are W candidates j, one particle
-// i at a time). Measured: in 2D a particle has only ~7 windows, and its lane sums and loop exit
-// cost as much as they do; in 3D the clusters' candidate sets are too large.
+// i at a time): in 2D a particle has only a few windows, and its lane sums and loop exit cost as
+// much as they do; in 3D the clusters' candidate sets are too large (measured:
+// docs/bench_history.md, "Cluster traversal (2D)").
 template <int Dim>
 inline constexpr bool simd_traverses_clusters = Dim == 2;
 
@@ -144,8 +145,8 @@ void traverse_clusters(const CellList<Real, Dim>& cells, const Kernel& kernel, c
   {
     // Each thread takes the clusters of the particles that schedule(static) gives it in the
     // passes over particles around a sweep (the IMP's mid state and residuals, the solvers), so
-    // that a particle's fields stay in the caches of one core. Measured: an IMP iteration on 2
-    // threads runs about 20 % faster than with the clusters handed out dynamically.
+    // that a particle's fields stay in the caches of one core (faster than clusters handed out
+    // dynamically: docs/architecture.md, "Threads").
     const auto [c_begin, c_end] = static_items(first, nclusters, cells.n_owned());
     for (std::size_t c = c_begin; c < c_end; ++c) {
       const std::size_t i0 = first[c], i1 = first[c + 1];
@@ -205,8 +206,8 @@ void traverse(const CellList<Real, Dim>& cells, const Kernel& kernel, const Posi
   const PairItem* items = list.items.data();
   const auto& shifts = list.shifts;
   const long long n = (long long)cells.n_owned();
-  // Dynamic, unlike traverse_clusters: measured, static blocks make the 3D sweep 3-5 % slower
-  // on 2 threads and gain nothing in a 3D IMP run (the sweep dominates it).
+  // Dynamic, unlike traverse_clusters: static blocks made the 3D sweep slower on 2 threads and
+  // gained nothing in a 3D IMP run (docs/bench_history.md, "The driver's passes").
 #pragma omp parallel for schedule(dynamic, 256)
   for (long long ii = 0; ii < n; ++ii) {
     const std::size_t i = std::size_t(ii);
