@@ -145,11 +145,7 @@ class ScratchEuler final : public Integrator<typename M::real_type, M::dim> {
 };
 }  // namespace
 
-template <class Real, int Dim>
-std::unique_ptr<Integrator<Real, Dim>> make_scratch_scheme(const IntegratorSpec& spec, Particles<Real, Dim>& P) {
-  return make_scheme<ScratchEuler>(spec, P);
-}
-IMPSPH_SCHEME_FACTORY(make_scratch_scheme)
+IMPSPH_SCHEME(make_scratch_scheme, ScratchEuler)
 
 }  // namespace impsph
 """
@@ -185,6 +181,12 @@ def registry_line(pattern, line):
     return apply
 
 
+def one_file_row(row, path, text, registry, pattern, line):
+    """A row that is one new translation unit and one registry line: leaving the line out rebuilds
+    one translation unit (part 2)."""
+    return {"row": row, "new": {path: text}, "edits": {registry: registry_line(pattern, line)}, "cheap": True}
+
+
 # Each row: the table's "to add" text, new files (path: text), edits of existing files (path: fn),
 # and whether leaving its registration out is one translation unit's rebuild (checked in part 2).
 ROWS = {
@@ -196,27 +198,15 @@ ROWS = {
             "#define IMPSPH_EACH_EOS(X) X(LinearEos) X(TaitEos)", "#define IMPSPH_EACH_EOS(X) X(LinearEos) X(TaitEos) X(ScratchEos)", w)},
         "cheap": False,
     },
-    "scene": {
-        "row": "a scene",
-        "new": {SRC + "scenes/scratch.cpp": SCENE},
-        "edits": {SRC + "scenes/registry.cpp": registry_line(
-            r"^#define IMPSPH_EACH_SCENE\(X\)", '  X(scratch_scene, "scratch", "a scratch scene (tools/add_variants.py)", ()) \\')},
-        "cheap": True,
-    },
-    "solver": {
-        "row": "a fixed-point solver",
-        "new": {SRC + "solvers/scratch.cpp": SOLVER},
-        "edits": {SRC + "solvers/registry.cpp": registry_line(
-            r"^#define IMPSPH_EACH_SOLVER\(X\)", '  X("scratch-solver", make_scratch_solver, "Picard (tools/add_variants.py)") \\')},
-        "cheap": True,
-    },
-    "scheme": {
-        "row": "a scheme",
-        "new": {SRC + "integrators/scratch.cpp": SCHEME},
-        "edits": {SRC + "integrators/registry.cpp": registry_line(
-            r"^#define IMPSPH_EACH_SCHEME\(X\)", '  X("scratch-scheme", false, make_scratch_scheme, "symplectic Euler (tools/add_variants.py)") \\')},
-        "cheap": True,
-    },
+    "scene": one_file_row("a scene", SRC + "scenes/scratch.cpp", SCENE, SRC + "scenes/registry.cpp",
+                          r"^#define IMPSPH_EACH_SCENE\(X\)",
+                          '  X(scratch_scene, "scratch", "a scratch scene (tools/add_variants.py)", ()) \\'),
+    "solver": one_file_row("a fixed-point solver", SRC + "solvers/scratch.cpp", SOLVER, SRC + "solvers/registry.cpp",
+                           r"^#define IMPSPH_EACH_SOLVER\(X\)",
+                           '  X("scratch-solver", make_scratch_solver, "Picard (tools/add_variants.py)") \\'),
+    "scheme": one_file_row("a scheme", SRC + "integrators/scratch.cpp", SCHEME, SRC + "integrators/registry.cpp",
+                           r"^#define IMPSPH_EACH_SCHEME\(X\)",
+                           '  X("scratch-scheme", false, make_scratch_scheme, "symplectic Euler (tools/add_variants.py)") \\'),
     "output": {
         "row": "an output file",
         "new": {},

@@ -219,21 +219,8 @@ class Symplectic final : public ExplicitIntegrator<M> {
 
 }  // namespace
 
-template <class Real, int Dim>
-std::unique_ptr<Integrator<Real, Dim>> make_symplectic(const IntegratorSpec& spec, Particles<Real, Dim>& P) {
-  return make_scheme<Symplectic>(spec, P);
-}
-template <class Real, int Dim>
-std::unique_ptr<Integrator<Real, Dim>> make_heun(const IntegratorSpec& spec, Particles<Real, Dim>& P) {
-  return make_scheme<Heun>(spec, P);
-}
-template <class Real, int Dim>
-std::unique_ptr<Integrator<Real, Dim>> make_rk4(const IntegratorSpec& spec, Particles<Real, Dim>& P) {
-  return make_scheme<Rk4>(spec, P);
-}
-
-IMPSPH_SCHEME_FACTORY(make_symplectic)
-IMPSPH_SCHEME_FACTORY(make_heun)
-IMPSPH_SCHEME_FACTORY(make_rk4)
+IMPSPH_SCHEME(make_symplectic, Symplectic)
+IMPSPH_SCHEME(make_heun, Heun)
+IMPSPH_SCHEME(make_rk4, Rk4)
 
 }  // namespace impsph

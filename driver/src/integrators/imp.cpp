@@ -297,16 +297,7 @@ using ImpArithmetic = ImpIntegrator<M, ArithmeticMidpoint>;
 
 }  // namespace
 
-template <class Real, int Dim>
-std::unique_ptr<Integrator<Real, Dim>> make_imp_geometric(const IntegratorSpec& spec, Particles<Real, Dim>& P) {
-  return make_scheme<ImpGeometric>(spec, P);
-}
-template <class Real, int Dim>
-std::unique_ptr<Integrator<Real, Dim>> make_imp_arithmetic(const IntegratorSpec& spec, Particles<Real, Dim>& P) {
-  return make_scheme<ImpArithmetic>(spec, P);
-}
-
-IMPSPH_SCHEME_FACTORY(make_imp_geometric)
-IMPSPH_SCHEME_FACTORY(make_imp_arithmetic)
+IMPSPH_SCHEME(make_imp_geometric, ImpGeometric)
+IMPSPH_SCHEME(make_imp_arithmetic, ImpArithmetic)
 
 }  // namespace impsph

@@ -105,6 +105,14 @@ std::unique_ptr<Integrator<Real, Dim>> make_scheme(const IntegratorSpec& spec, P
   });
 }
 
+// Such a factory, MAKE<Real, Dim> = make_scheme<SCHEME>, defined and instantiated.
+#define IMPSPH_SCHEME(MAKE, SCHEME)                                                                      \
+  template <class Real, int Dim>                                                                         \
+  std::unique_ptr<Integrator<Real, Dim>> MAKE(const IntegratorSpec& spec, Particles<Real, Dim>& P) {     \
+    return make_scheme<SCHEME>(spec, P);                                                                 \
+  }                                                                                                      \
+  IMPSPH_SCHEME_FACTORY(MAKE)
+
 template <class Real, int Dim>
 std::unique_ptr<Integrator<Real, Dim>> make_integrator(const IntegratorSpec& spec, Particles<Real, Dim>& P);
 

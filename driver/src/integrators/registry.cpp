@@ -6,7 +6,7 @@
 namespace impsph {
 
 // The schemes, one line each: X(name (--scheme), implicit (takes the fixed-point options),
-// factory (IMPSPH_SCHEME_FACTORY in the scheme's file), description). The list, the choices of
+// factory (IMPSPH_SCHEME or IMPSPH_SCHEME_FACTORY in the scheme's file), description). The list, the choices of
 // --scheme and make_integrator are made from it.
 #define IMPSPH_EACH_SCHEME(X)                                                                                    \
   X(GeometricMidpoint::scheme, true, make_imp_geometric,                                                        \
