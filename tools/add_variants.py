@@ -366,7 +366,8 @@ def main():
     with open(os.path.join(ROOT, "docs", "architecture.md")) as f:
         missing = unnamed_files(table_rows(f.read()), keys)
     for key, path in missing:
-        print(f"{key}: the table's row does not name {path}, which adding one touches")
+        print(f"{key}: {path}" if path.startswith("no row") else
+              f"{key}: the table's row does not name {path}, which adding one touches")
     if missing:
         return 1
     src = os.path.join(os.path.abspath(a.work), "src")
