@@ -44,7 +44,7 @@ def cases():
     # Taylor-Green: t U/L = 0.05 at Ma 0.01 and 0.01 at Ma 0.001, in units of L / c0.
     for mach, t_end, cfls in ((0.01, 5, (50, 100)), (0.001, 10, (100, 400))):
         tg = dict(scene="taylor-green", mach=mach, nx=256, positions="start", t_end=t_end, case=f"tg_ma{mach:g}")
-        for cfl in (1, 2):
+        for cfl in (1, 2, 2.5, 2.8):  # RK4 up to its stability limit (about 2.8 on the lattice)
             yield dict(tg, scheme="rk4", solver="", preconditioner="none", cfl=cfl, positions="")
         yield dict(tg, scheme="imp-geometric", solver="anderson", preconditioner="none", cfl=2.5)
         for cfl in cfls:

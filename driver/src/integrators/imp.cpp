@@ -25,7 +25,7 @@
 #include "integrators/imp_passes.hpp"
 #include "integrators/integrator.hpp"
 #include "model/midpoint.hpp"
-#include "preconditioners/acoustic_schur.hpp"
+#include "preconditioners/preconditioner.hpp"
 
 namespace impsph {
 
@@ -61,13 +61,10 @@ class ImpIntegrator final : public Integrator<typename M::real_type, M::dim> {
     grad_ = P.add_vector("imp.grad_p", Keep::scratch);
     div_ = P.add("imp.div_u", Keep::scratch);
     solver_ = make_solver<Real>(spec.solver, P, Dim + 1);
-    if (spec.solver.preconditioner == "schur") {
-      if (P.comm().distributed())
-        throw std::invalid_argument("--preconditioner schur is not available in distributed runs (mpirun -np > 1) yet");
-      schur_ = std::make_unique<AcousticSchur<Real, Dim>>();
-    } else if (spec.solver.preconditioner != "none") {
-      throw std::invalid_argument("unknown preconditioner '" + spec.solver.preconditioner + "'");
-    }
+    schur_ = make_preconditioner<Real, Dim>(spec.solver.preconditioner);
+    if (schur_ && P.comm().distributed() && !schur_->distributed())
+      throw std::invalid_argument("--preconditioner " + spec.solver.preconditioner +
+                                  " is not available in distributed runs (mpirun -np > 1) yet");
   }
 
   long sweeps() const override { return nb_.sweeps(); }
@@ -282,7 +279,7 @@ class ImpIntegrator final : public Integrator<typename M::real_type, M::dim> {
   VectorId<Dim> a_, a_star_, x_mid_, u_mid_, grad_;
   FieldId d_, d_star_, rho_mid_, p_mid_, vol_, resid_, div_;
   std::unique_ptr<FixedPointSolver<Real>> solver_;
-  std::unique_ptr<AcousticSchur<Real, Dim>> schur_;
+  std::unique_ptr<StepPreconditioner<Real, Dim>> schur_;
   NeighbourPairs<Dim> schur_pairs_;  // the pair list's buffers, refilled at each set-up
   long step_index_ = 0, schur_step_ = -1, schur_sorts_ = -1;
   double evaluations_s_ = 0;

@@ -28,36 +28,21 @@
 #include <utility>
 #include <vector>
 
-#include "particles/neighbourhood.hpp"
+#include "preconditioners/preconditioner.hpp"
 
 namespace impsph {
 
-// What the preconditioner is built from: the state at the linearisation point.
 template <class Real, int Dim>
-struct SchurState {
-  std::size_t n = 0;
-  std::array<const Real*, Dim> x{};
-  const Real* rho = nullptr;
-  const Real* m = nullptr;
-  std::vector<double> c2;  // dp/drho of every particle
-  double theta = 0;        // dt / 2
-  double spacing = 0;      // the particle spacing (lines and aggregates are measured in it)
-};
-
-template <class Real, int Dim>
-class AcousticSchur {
+class AcousticSchur final : public StepPreconditioner<Real, Dim> {
  public:
   AcousticSchur();
   ~AcousticSchur();
   AcousticSchur(const AcousticSchur&) = delete;
   AcousticSchur& operator=(const AcousticSchur&) = delete;
 
-  // grad_factor(r2): F with grad_i W_ij = F (r_i - r_j). The pair list is kept: pairs gets the
-  // previous one's buffers back, to be filled again for the next set-up. Throws
-  // std::domain_error when a factorisation fails (a c^2 or density that is not positive, or a
-  // singular block).
-  template <class Kernel>
-  void setup(const SchurState<Real, Dim>& s, NeighbourPairs<Dim>& pairs, const Kernel& kernel) {
+  // The kernel's grad_factor(r2): F with grad_i W_ij = F (r_i - r_j). Throws std::domain_error
+  // when a factorisation fails (a c^2 or density that is not positive, or a singular block).
+  void setup(const SchurState<Real, Dim>& s, NeighbourPairs<Dim>& pairs, const SphKernel<Real, Dim>& kernel) override {
     const auto t0 = std::chrono::steady_clock::now();
     resize_for_refill(factor_, pairs.j.size());
     for (std::size_t p = 0; p < pairs.j.size(); ++p) {
@@ -68,19 +53,19 @@ class AcousticSchur {
     assemble(s, pairs, factor_);
     seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }
-  template <class Kernel>
-  void setup(const SchurState<Real, Dim>& s, NeighbourPairs<Dim>&& pairs, const Kernel& kernel) {
+  void setup(const SchurState<Real, Dim>& s, NeighbourPairs<Dim>&& pairs, const SphKernel<Real, Dim>& kernel) {
     setup(s, pairs, kernel);
   }
 
-  // out = P^-1 r, r = (r_u, r_d) in the unknowns' units (rates); out may not alias r.
   void apply(const std::array<const Real*, Dim>& r_u, const Real* r_d, const std::array<Real*, Dim>& out_u,
-             Real* out_d);
+             Real* out_d) override;
 
   std::size_t coarse_size() const;
-  long setups() const { return setups_; }
-  long applies() const { return applies_; }
-  double seconds() const { return seconds_; }  // in setup() and apply()
+  long setups() const override { return setups_; }
+  long applies() const override { return applies_; }
+  double seconds() const override { return seconds_; }
+  // Lines and the coarse grid over one process's particles only.
+  bool distributed() const override { return false; }
 
   // y = K x (for tests and benchmarks).
   void apply_schur(const double* x, double* y);

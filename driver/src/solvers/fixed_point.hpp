@@ -73,7 +73,6 @@ struct SolverEntry {
   const char* description;
 };
 const std::vector<SolverEntry>& solvers();
-const std::vector<SolverEntry>& preconditioners();
 
 // A solver for K components of store.size() values; it registers its history in store.
 template <class Real>

@@ -35,16 +35,6 @@ std::vector<std::string> names_of(const std::vector<SolverEntry>& entries) {
 
 std::vector<std::string> solver_names() { return names_of(solvers()); }
 
-const std::vector<SolverEntry>& preconditioners() {
-  static const std::vector<SolverEntry> list = {
-      {"none", "the fixed-point map as it is"},
-      {"schur", "the acoustic Schur complement, by one line-smoothed two-level cycle (preconditioners/)"},
-  };
-  return list;
-}
-
-std::vector<std::string> preconditioner_names() { return names_of(preconditioners()); }
-
 template <class Real>
 std::unique_ptr<FixedPointSolver<Real>> make_solver(const SolverSettings& s, FieldStore<Real>& store, int components) {
 #define IMPSPH_SOLVER_MAKE_(NAME, MAKE, DESCRIPTION) \

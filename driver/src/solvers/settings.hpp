@@ -25,7 +25,7 @@ struct SolverSettings {
 };
 
 std::vector<std::string> solver_names();
-std::vector<std::string> preconditioner_names();
+std::vector<std::string> preconditioner_names();  // "none" and the registry's (preconditioners/preconditioner.hpp)
 
 inline const options::Table<SolverSettings>& solver_options() {
   using S = SolverSettings;
