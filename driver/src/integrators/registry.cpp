@@ -1,5 +1,6 @@
 #include <stdexcept>
 
+#include "options/options.hpp"
 #include "integrators/integrator.hpp"
 #include "model/midpoint.hpp"
 
@@ -29,11 +30,7 @@ const std::vector<SchemeEntry>& schemes() {
   return list;
 }
 
-std::vector<std::string> scheme_names() {
-  std::vector<std::string> n;
-  for (const auto& s : schemes()) n.push_back(s.name);
-  return n;
-}
+std::vector<std::string> scheme_names() { return options::names_of(schemes()); }
 
 bool is_implicit(const std::string& scheme) {
   for (const auto& s : schemes())

@@ -161,6 +161,14 @@ Row<S> choice(std::string name, T S::*member, std::vector<std::pair<std::string,
   return r;
 }
 
+// The names of a registry's entries (each with a `name`), in its order.
+template <class Entries>
+std::vector<std::string> names_of(const Entries& entries) {
+  std::vector<std::string> n;
+  for (const auto& e : entries) n.push_back(e.name);
+  return n;
+}
+
 inline std::vector<std::pair<std::string, std::string>> same_names(const std::vector<std::string>& names) {
   std::vector<std::pair<std::string, std::string>> out;
   for (const auto& n : names) out.emplace_back(n, n);

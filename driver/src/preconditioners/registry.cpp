@@ -1,5 +1,6 @@
 #include <stdexcept>
 
+#include "options/options.hpp"
 #include "preconditioners/acoustic_schur.hpp"
 #include "preconditioners/preconditioner.hpp"
 
@@ -13,11 +14,7 @@ const std::vector<PreconditionerEntry>& preconditioners() {
   return list;
 }
 
-std::vector<std::string> preconditioner_names() {
-  std::vector<std::string> n;
-  for (const auto& e : preconditioners()) n.push_back(e.name);
-  return n;
-}
+std::vector<std::string> preconditioner_names() { return options::names_of(preconditioners()); }
 
 template <class Real, int Dim>
 std::unique_ptr<StepPreconditioner<Real, Dim>> make_preconditioner(const std::string& name) {

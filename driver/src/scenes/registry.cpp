@@ -1,5 +1,6 @@
 #include <stdexcept>
 
+#include "options/options.hpp"
 #include "scenes/scene.hpp"
 
 namespace impsph {
@@ -25,11 +26,7 @@ const std::vector<SceneEntry>& scenes() {
   return list;
 }
 
-std::vector<std::string> scene_names() {
-  std::vector<std::string> n;
-  for (const auto& s : scenes()) n.push_back(s.name);
-  return n;
-}
+std::vector<std::string> scene_names() { return options::names_of(scenes()); }
 
 Scene make_scene(const SceneParams& p) {
   for (const auto& s : scenes())

@@ -1,5 +1,6 @@
 #include <stdexcept>
 
+#include "options/options.hpp"
 #include "solvers/fixed_point.hpp"
 
 namespace impsph {
@@ -25,15 +26,7 @@ const std::vector<SolverEntry>& solvers() {
   return list;
 }
 
-namespace {
-std::vector<std::string> names_of(const std::vector<SolverEntry>& entries) {
-  std::vector<std::string> n;
-  for (const auto& e : entries) n.push_back(e.name);
-  return n;
-}
-}  // namespace
-
-std::vector<std::string> solver_names() { return names_of(solvers()); }
+std::vector<std::string> solver_names() { return options::names_of(solvers()); }
 
 template <class Real>
 std::unique_ptr<FixedPointSolver<Real>> make_solver(const SolverSettings& s, FieldStore<Real>& store, int components) {
