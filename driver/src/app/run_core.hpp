@@ -53,13 +53,13 @@ class RunCore : public RunObserver<Real, Dim>, public Persistent {
   // before anything is written is checked here (std::invalid_argument).
   RunCore(const RunConfig& cfg, const CheckpointReader* ck, std::vector<std::string> warnings)
       : cfg_(cfg),
-        run_(cfg),
-        tables_(make_tables<RunTables<Real, Dim>>({cfg_.output, run_.scene})),
+        assembly_(cfg),
+        tables_(make_tables<RunTables<Real, Dim>>({cfg_.output, assembly_.scene})),
         vtk_(cfg.output.out, cfg.output.vtk_every),
-        state_(*run_.loop),
+        state_(*assembly_.loop),
         warnings_(std::move(warnings)),
         warnings_shown_(warnings_.size()) {
-    RunLoop<Real, Dim>& loop = *run_.loop;
+    RunLoop<Real, Dim>& loop = *assembly_.loop;
     if (!comm().root())
       for (Table* t : all_tables()) t->mute();
     std::apply([&](auto&... t) { (loop.observe(&t), ...); }, tables_);
@@ -104,23 +104,23 @@ class RunCore : public RunObserver<Real, Dim>, public Persistent {
   // is "failed" (--max-steps) or "diverged" (the state is the last completed step's); on
   // interrupted *why says so.
   Advance advance(std::string* why) {
-    RunLoop<Real, Dim>& loop = *run_.loop;
+    RunLoop<Real, Dim>& loop = *assembly_.loop;
     if (loop.clock.step >= cfg_.limits.max_steps) {
       status_ = "failed";
       code_ = exit_code::failure;
       message_ = fmt::format(
           "stopped at --max-steps {} at t c0 = {:.4g}, before --t-end {}: adaptive control cut the step to {:.3g} of "
           "the requested; raise --max-steps, or lower --cfl",
-          cfg_.limits.max_steps, run_.time_in_units(loop.clock.t), cfg_.time.t_end, loop.control.dt() / run_.dt);
+          cfg_.limits.max_steps, assembly_.time_in_units(loop.clock.t), cfg_.time.t_end, loop.control.dt() / assembly_.dt);
       return Advance::ended;
     }
     try {
-      loop.step(run_.next_dt());
+      loop.step(assembly_.next_dt());
     } catch (const Diverged& e) {
       status_ = "diverged";
       code_ = exit_code::diverged;
       message_ = fmt::format("diverged at step {} (t c0 = {:.4g}): {}. {}", loop.clock.step + 1,
-                             run_.time_in_units(loop.clock.t), e.what(), divergence_hint());
+                             assembly_.time_in_units(loop.clock.t), e.what(), divergence_hint());
       return Advance::ended;
     } catch (const Interrupted& e) {
       residuals_.rollback();
@@ -134,9 +134,9 @@ class RunCore : public RunObserver<Real, Dim>, public Persistent {
     return Advance::stepped;
   }
 
-  bool finished() const { return run_.finished(); }
-  const Assembly<Real, Dim>& assembly() const { return run_; }
-  Assembly<Real, Dim>& assembly() { return run_; }
+  bool finished() const { return assembly_.finished(); }
+  const Assembly<Real, Dim>& assembly() const { return assembly_; }
+  Assembly<Real, Dim>& assembly() { return assembly_; }
   const RunConfig& config() const { return cfg_; }
   const std::string& status() const { return status_; }
   const std::string& message() const { return message_; }
@@ -144,14 +144,14 @@ class RunCore : public RunObserver<Real, Dim>, public Persistent {
   // The run's end moved (the Python module's run(t_end=...)): checked as a new run's plan.
   void set_t_end(double t_end) {
     const RunConfig before = cfg_;
-    cfg_.time.t_end = run_.config.time.t_end = t_end;
-    run_.t_end = t_end * run_.scene.length / run_.scene.c0;
+    cfg_.time.t_end = assembly_.config.time.t_end = t_end;
+    assembly_.t_end = t_end * assembly_.scene.length / assembly_.scene.c0;
     try {
       options::validate(all_options(), cfg_);
       check_plan();
     } catch (...) {
-      cfg_ = run_.config = before;
-      run_.t_end = before.time.t_end * run_.scene.length / run_.scene.c0;
+      cfg_ = assembly_.config = before;
+      assembly_.t_end = before.time.t_end * assembly_.scene.length / assembly_.scene.c0;
       throw;
     }
   }
@@ -169,7 +169,7 @@ class RunCore : public RunObserver<Real, Dim>, public Persistent {
   }
 
  protected:
-  const Communicator& comm() const { return run_.particles.comm(); }
+  const Communicator& comm() const { return assembly_.particles.comm(); }
 
   // The checkpoint's parts, in the order they are saved.
   std::vector<Persistent*> parts() {
@@ -206,14 +206,14 @@ class RunCore : public RunObserver<Real, Dim>, public Persistent {
   // The scene and model as numbers a run can work with: a finite pressure scale and energy, and
   // particles that interact (bad input otherwise, exit 2).
   void check_scene() {
-    const Scene& sc = run_.scene;
+    const Scene& sc = assembly_.scene;
     const double scale = sc.rho0 * sc.c0 * sc.c0;
-    if (!std::isfinite(scale) || !(scale > 0) || !std::isfinite(run_.loop->ledger.E0))
+    if (!std::isfinite(scale) || !(scale > 0) || !std::isfinite(assembly_.loop->ledger.E0))
       throw std::invalid_argument(fmt::format(
           "the scene's sound speed c0 = {:.6g} (--mach {}) gives a pressure scale rho0 c0^2 = {:.6g} and an energy E0 = "
           "{:.6g} that {} cannot hold",
-          sc.c0, cfg_.scene.mach, scale, run_.loop->ledger.E0, sizeof(Real) == 4 ? "float" : "double"));
-    Particles<Real, Dim>& P = run_.particles;
+          sc.c0, cfg_.scene.mach, scale, assembly_.loop->ledger.E0, sizeof(Real) == 4 ? "float" : "double"));
+    Particles<Real, Dim>& P = assembly_.particles;
     CellListOptions<Real, Dim> opt;
     opt.radius = SphKernel<Real, Dim>(Real(sc.h)).support;
     for (int d = 0; d < Dim; ++d) {
@@ -245,33 +245,33 @@ class RunCore : public RunObserver<Real, Dim>, public Persistent {
   // The number of steps the settings imply must fit --max-steps, the step must be a usable
   // number, and a restart must have something left to run (std::invalid_argument otherwise).
   void check_plan() {
-    const RunLoop<Real, Dim>& loop = *run_.loop;
-    const double dt = run_.dt;
+    const RunLoop<Real, Dim>& loop = *assembly_.loop;
+    const double dt = assembly_.dt;
     if (!std::isnormal(dt) || dt <= 0)
       throw std::invalid_argument(fmt::format("--cfl {} gives the time step dt = cfl h / c0 = {:.6g} (h = {:.6g}, c0 = "
                                               "{:.6g}): not a usable step",
-                                              cfg_.time.cfl, dt, run_.scene.h, run_.scene.c0));
-    if (run_.finished())
+                                              cfg_.time.cfl, dt, assembly_.scene.h, assembly_.scene.c0));
+    if (assembly_.finished())
       throw std::invalid_argument(fmt::format(
           "nothing to run: the run is at step {} (t c0 = {:.6g}), where --steps {} / --t-end {} end it", loop.clock.step,
-          run_.time_in_units(loop.clock.t), cfg_.time.step_limit, cfg_.time.t_end));
-    const double planned = run_.planned_steps();
+          assembly_.time_in_units(loop.clock.t), cfg_.time.step_limit, cfg_.time.t_end));
+    const double planned = assembly_.planned_steps();
     const long limit = cfg_.limits.max_steps;
     if (!(planned <= double(limit - loop.clock.step)))
       throw std::invalid_argument(fmt::format(
           "the settings imply {:.4g} steps ({}--t-end {} at dt = {:.4g} = --cfl {} h / c0{}), more than --max-steps {}; "
           "raise --max-steps, or run a larger --cfl, a smaller --t-end or fewer --steps",
           planned, loop.clock.step > 0 ? fmt::format("from step {} to ", loop.clock.step) : "", cfg_.time.t_end, dt,
-          cfg_.time.cfl, run_.adaptive() ? "; an adaptive run takes at least as many" : "", limit));
+          cfg_.time.cfl, assembly_.adaptive() ? "; an adaptive run takes at least as many" : "", limit));
     // The smallest step must move the clock by what it says: 1000 units of the clock's rounding
     // at the end of the run resolve it to 0.1 %.
-    if (run_.adaptive() && std::isfinite(run_.t_end)) {
-      const double floor = 1000 * (std::nextafter(run_.t_end, HUGE_VAL) - run_.t_end);
+    if (assembly_.adaptive() && std::isfinite(assembly_.t_end)) {
+      const double floor = 1000 * (std::nextafter(assembly_.t_end, HUGE_VAL) - assembly_.t_end);
       if (!(loop.control.dt_min() >= floor))
         throw std::invalid_argument(fmt::format(
             "--dt-min {} gives a smallest step of {:.3g} t c0, which the clock (a double) does not resolve at --t-end "
             "{}; it needs --dt-min at least {:.3g}",
-            options::format(cfg_.time.effective_dt_min()), run_.time_in_units(loop.control.dt_min()), cfg_.time.t_end,
+            options::format(cfg_.time.effective_dt_min()), assembly_.time_in_units(loop.control.dt_min()), cfg_.time.t_end,
             cfg_.time.effective_dt_min() * floor / loop.control.dt_min()));
     }
   }
@@ -281,7 +281,7 @@ class RunCore : public RunObserver<Real, Dim>, public Persistent {
   std::string divergence_hint() const {
     std::vector<std::string> h;
     h.push_back(fmt::format("a smaller --cfl (now {})", cfg_.time.cfl));
-    if (run_.adaptive())
+    if (assembly_.adaptive())
       h.push_back("a smaller --dt-min");
     else
       h.push_back("--dt-control adaptive (retries a failed step with dt/2)");
@@ -308,7 +308,7 @@ class RunCore : public RunObserver<Real, Dim>, public Persistent {
  public:
   // summary.json: the run so far (status "running" until its owner ends it).
   std::string summary_json() const {
-    const RunLoop<Real, Dim>& loop = *run_.loop;
+    const RunLoop<Real, Dim>& loop = *assembly_.loop;
     const Ledger& l = loop.ledger;
     const RunStats& st = loop.stats;
     const double es = l.energy_scale();
@@ -331,10 +331,10 @@ class RunCore : public RunObserver<Real, Dim>, public Persistent {
                         {"exit_code", status_ == "running" ? nlohmann::json(nullptr) : nlohmann::json(code_)},
                         {"pid", long(::getpid())},
                         {"E0", l.E0},
-                        {"t_c0", run_.time_in_units(loop.clock.t)},
-                        {"dt", run_.dt},
-                        {"h", run_.scene.h},
-                        {"c0", run_.scene.c0},
+                        {"t_c0", assembly_.time_in_units(loop.clock.t)},
+                        {"dt", assembly_.dt},
+                        {"h", assembly_.scene.h},
+                        {"c0", assembly_.scene.c0},
                         {"iters_mean", steps ? double(st.iters_total) / double(steps) : 0.0},
                         {"iters_max", st.iters_max},
                         {"sweeps_per_step", steps ? double(st.sweeps) / double(steps) : 0.0},
@@ -352,7 +352,7 @@ class RunCore : public RunObserver<Real, Dim>, public Persistent {
                         {"krylov_iterations", st.work.krylov},
                         {"preconditioner_applies", st.work.applies},
                         {"preconditioner_share", wall > 0 ? st.work.preconditioner_s / wall : 0.0},
-                        {"work_per_t_c0", work_per_t_c0(st, run_.time_in_units(loop.clock.t))},
+                        {"work_per_t_c0", work_per_t_c0(st, assembly_.time_in_units(loop.clock.t))},
                         {"simd_arch", simd_arch()},
                         {"threads", omp_get_max_threads()},
                         {"ranks", comm().size()}};
@@ -377,7 +377,7 @@ class RunCore : public RunObserver<Real, Dim>, public Persistent {
   // beyond its stability limit, an unconverged IMP). (No step is below --dt-min: adaptive control
   // stops as diverged before that.) Otherwise the status is "suspect"; files are kept whole.
   void judge_result() {
-    const RunLoop<Real, Dim>& loop = *run_.loop;
+    const RunLoop<Real, Dim>& loop = *assembly_.loop;
     const double drift = state_drift();
     const bool finished = code_ == exit_code::ok;  // a run that stopped early has its own status
     std::vector<std::string> faults;
@@ -402,7 +402,7 @@ class RunCore : public RunObserver<Real, Dim>, public Persistent {
 
   // (E - E0) / E0, as summary.json's drift_state.
   double state_drift() const {
-    const Ledger& l = run_.loop->ledger;
+    const Ledger& l = assembly_.loop->ledger;
     return (l.now.total() - l.E0) / l.energy_scale();
   }
 
@@ -411,7 +411,7 @@ class RunCore : public RunObserver<Real, Dim>, public Persistent {
     std::vector<std::string> h;
     if (unconverged) {
       h.push_back(fmt::format("more --max-iters (now {})", cfg_.integrator.max_iters));
-      if (!run_.adaptive()) h.push_back("--dt-control adaptive");
+      if (!assembly_.adaptive()) h.push_back("--dt-control adaptive");
       h.push_back("--allow-unconverged if a fixed iteration count is meant");
     } else {
       h.push_back(fmt::format("a smaller --cfl (now {})", cfg_.time.cfl));
@@ -422,7 +422,7 @@ class RunCore : public RunObserver<Real, Dim>, public Persistent {
   }
 
   RunConfig cfg_;
-  Assembly<Real, Dim> run_;
+  Assembly<Real, Dim> assembly_;
   RunTables<Real, Dim> tables_;
   EnergyTable<Real, Dim>& energy_ = std::get<EnergyTable<Real, Dim>>(tables_);
   SolverTable<Real, Dim>& solver_ = std::get<SolverTable<Real, Dim>>(tables_);
@@ -436,7 +436,7 @@ class RunCore : public RunObserver<Real, Dim>, public Persistent {
   int code_ = exit_code::ok;
   double wall_before_ = 0;
   long first_unconverged_ = -1;
-  std::size_t total_particles_ = std::size_t(comm().sum((long long)run_.particles.size()));
+  std::size_t total_particles_ = std::size_t(comm().sum((long long)assembly_.particles.size()));
   const std::chrono::steady_clock::time_point wall0_ = std::chrono::steady_clock::now();
 };
 

@@ -37,7 +37,7 @@ namespace {
 template <class Real, int Dim>
 class Simulation final : public RunCore<Real, Dim>, public SteppedRun {
   using Core = RunCore<Real, Dim>;
-  using Core::cfg_, Core::run_, Core::vtk_,
+  using Core::cfg_, Core::assembly_, Core::vtk_,
       Core::status_, Core::message_, Core::warnings_, Core::warnings_shown_, Core::code_, Core::wall0_, Core::comm,
       Core::tables, Core::parts, Core::fail, Core::judge_result, Core::state_drift, Core::total_particles;
 
@@ -106,7 +106,7 @@ class Simulation final : public RunCore<Real, Dim>, public SteppedRun {
                                               steps(), time(), cfg_.time.t_end, cfg_.time.step_limit));
     Advance a = Advance::stepped;
     ended_on_failure([&] {
-      if (step0_ < 0) step0_ = run_.loop->clock.step;
+      if (step0_ < 0) step0_ = assembly_.loop->clock.step;
       a = this->advance(why);
     });
     if (a == Advance::ended) finish();
@@ -114,8 +114,8 @@ class Simulation final : public RunCore<Real, Dim>, public SteppedRun {
   }
   bool finished() const override { return Core::finished(); }
   void set_t_end(double t_end) override { this->Core::set_t_end(t_end); }
-  double time() const override { return run_.time_in_units(run_.loop->clock.t); }
-  long steps() const override { return run_.loop->clock.step; }
+  double time() const override { return assembly_.time_in_units(assembly_.loop->clock.t); }
+  long steps() const override { return assembly_.loop->clock.step; }
   const RunConfig& config() const override { return cfg_; }
   std::string status() const override { return status_; }
   std::string message() const override { return message_; }
@@ -149,16 +149,16 @@ class Simulation final : public RunCore<Real, Dim>, public SteppedRun {
   bool single_precision() const override { return sizeof(Real) == 4; }
   std::vector<FieldRef> fields() override {
     std::vector<FieldRef> f;
-    Particles<Real, Dim>& P = run_.particles;
+    Particles<Real, Dim>& P = assembly_.particles;
     for (auto& fd : P.fields()) f.push_back({fd.name, fd.values.data(), P.size(), fd.keep == Keep::carried});
     return f;
   }
-  const std::vector<std::uint32_t>& ids() const override { return run_.particles.ids(); }
+  const std::vector<std::uint32_t>& ids() const override { return assembly_.particles.ids(); }
   void pressures(void* out) const override {
-    const Particles<Real, Dim>& P = run_.particles;
+    const Particles<Real, Dim>& P = assembly_.particles;
     const Real* rho = P[P.rho()];
     Real* p = static_cast<Real*>(out);
-    for (std::size_t i = 0; i < P.size(); ++i) p[i] = run_.model->pressure(rho[i]);
+    for (std::size_t i = 0; i < P.size(); ++i) p[i] = assembly_.model->pressure(rho[i]);
   }
 
  private:
@@ -216,7 +216,7 @@ class Simulation final : public RunCore<Real, Dim>, public SteppedRun {
       remove_run_files(out_);
     }
     remove_stale_temporaries(out_);
-    if (own_dir_) remove_files_after(out_, run_.loop->clock.step);
+    if (own_dir_) remove_files_after(out_, assembly_.loop->clock.step);
     if (vtk_.enabled()) prepare_output_dir(out_ / "vtk");
     reserve_ = std::make_unique<SpaceReserve>(out_, summary_reserve_bytes);
   }
@@ -233,13 +233,13 @@ class Simulation final : public RunCore<Real, Dim>, public SteppedRun {
         vtk_.create();
       }
     });
-    RunLoop<Real, Dim>& loop = *run_.loop;
+    RunLoop<Real, Dim>& loop = *assembly_.loop;
     if (vtk_.enabled() && vtk_.empty()) vtk_.write(loop);
   }
 
   void loop_until_done() {
     last_save_ = std::chrono::steady_clock::now();
-    step0_ = run_.loop->clock.step;
+    step0_ = assembly_.loop->clock.step;
     while (!Core::finished()) {
       std::string why;
       switch (this->advance(&why)) {
@@ -273,7 +273,7 @@ class Simulation final : public RunCore<Real, Dim>, public SteppedRun {
     collectively(comm(), [&] { w->write(path); });
   }
   void write_checkpoint() {
-    const long step = run_.loop->clock.step;
+    const long step = assembly_.loop->clock.step;
     write_checkpoint_to(out_ / checkpoint_name(step));
     collectively(comm(), [&] {
       if (comm().root()) prune_checkpoints(out_, step, cfg_.output.keep_checkpoints);
@@ -287,11 +287,11 @@ class Simulation final : public RunCore<Real, Dim>, public SteppedRun {
 
   void progress() const {
     if (cfg_.output.quiet || stepped_ || !comm().root()) return;
-    const RunLoop<Real, Dim>& loop = *run_.loop;
+    const RunLoop<Real, Dim>& loop = *assembly_.loop;
     const double rate = double(loop.clock.step - step0_) / seconds_since(wall0_);
-    const long total = run_.total_steps();
+    const long total = assembly_.total_steps();
     std::fprintf(stderr, "impsph: step %ld/%ld  t c0 %.3f  residual %.2e  drift %+.3e  %.3g steps/s  %.0f s left\n",
-                 loop.clock.step, total, run_.time_in_units(loop.clock.t), loop.stats.worst_residual,
+                 loop.clock.step, total, assembly_.time_in_units(loop.clock.t), loop.stats.worst_residual,
                  state_drift(), rate,
                  double(total - loop.clock.step) / rate);
   }
@@ -301,7 +301,7 @@ class Simulation final : public RunCore<Real, Dim>, public SteppedRun {
   void finish() {
     if (closed_) return;
     closed_ = true;
-    const RunLoop<Real, Dim>& loop = *run_.loop;
+    const RunLoop<Real, Dim>& loop = *assembly_.loop;
     try {
       if (code_ == exit_code::ok) vtk_.finish(loop);
       // An interrupted run can be continued: checkpoint its last completed step.
