@@ -54,9 +54,8 @@ Groups make_groups(std::size_t n, const std::vector<std::array<long long, Dim>>&
 template <class Real, int Dim>
 struct AcousticSchur<Real, Dim>::Impl {
   // Of each line-Jacobi sweep: a line couples to the lines within two supports across it, about
-  // 8 in 2D and 50 in 3D, so the block Jacobi iteration needs more damping in 3D. Measured on the
-  // normal impact (Ma 0.01, positions held): 2D nx 100 CFL 50, 81 / 85 / 100 applications at
-  // 0.5 / 0.4 / 0.3; 3D nx 12 CFL 10, GMRES iterations 156 / 10 / 11 / 15 at 0.5 / 0.3 / 0.2 / 0.1.
+  // 8 in 2D and 50 in 3D, so the block Jacobi iteration needs more damping in 3D (docs/solver.md,
+  // "The line damping").
   static constexpr double damping = Dim == 2 ? 0.5 : 0.3;
   static constexpr int aggregate_spacings = 4;
 
