@@ -61,8 +61,8 @@ class ImpIntegrator final : public Integrator<typename M::real_type, M::dim> {
     grad_ = P.add_vector("imp.grad_p", Keep::scratch);
     div_ = P.add("imp.div_u", Keep::scratch);
     solver_ = make_solver<Real>(spec.solver, P, Dim + 1);
-    schur_ = make_preconditioner<Real, Dim>(spec.solver.preconditioner);
-    if (schur_ && P.comm().distributed() && !schur_->distributed())
+    preconditioner_ = make_preconditioner<Real, Dim>(spec.solver.preconditioner);
+    if (preconditioner_ && P.comm().distributed() && !preconditioner_->distributed())
       throw std::invalid_argument("--preconditioner " + spec.solver.preconditioner +
                                   " is not available in distributed runs (mpirun -np > 1) yet");
   }
@@ -73,10 +73,10 @@ class ImpIntegrator final : public Integrator<typename M::real_type, M::dim> {
     SolverWork w;
     w.krylov = solver_->counts().krylov;
     w.evaluations_s = evaluations_s_;
-    if (schur_) {
-      w.applies = schur_->applies();
-      w.setups = schur_->setups();
-      w.preconditioner_s = schur_->seconds();
+    if (preconditioner_) {
+      w.applies = preconditioner_->applies();
+      w.setups = preconditioner_->setups();
+      w.preconditioner_s = preconditioner_->seconds();
     }
     return w;
   }
@@ -88,7 +88,7 @@ class ImpIntegrator final : public Integrator<typename M::real_type, M::dim> {
     FixedPointProblem<Real> pb = problem(P, dt);
     pb.evaluate = [&] { evaluate(P, dt, it); };
     ++step_index_;
-    if (schur_)
+    if (preconditioner_)
       pb.precondition = [&](const Block<Real>& r, const Block<Real>& out) {
         precondition(P, dt, r, out);
       };
@@ -151,11 +151,11 @@ class ImpIntegrator final : public Integrator<typename M::real_type, M::dim> {
     evaluations_s_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }
 
-  // out = P^-1 r by the acoustic Schur complement, linearised at the step's start (positions,
+  // out = P^-1 r by the preconditioner, linearised at the step's start (positions,
   // densities): set up at the first application of a step, and again after a sort within it
   // (which reorders the particles the assembled operators index).
   void precondition(Particles<Real, Dim>& P, double dt, const Block<Real>& r, const Block<Real>& out) {
-    if (schur_step_ != step_index_ || schur_sorts_ != nb_.sorts()) {
+    if (preconditioner_step_ != step_index_ || preconditioner_sorts_ != nb_.sorts()) {
       const std::size_t n = P.size();
       SchurState<Real, Dim> s;
       s.n = n;
@@ -171,13 +171,13 @@ class ImpIntegrator final : public Integrator<typename M::real_type, M::dim> {
       s.theta = 0.5 * dt;
       s.spacing = std::pow(volume / double(n), 1.0 / Dim);
       try {
-        nb_.pairs(s.x, n, schur_pairs_);
-        schur_->setup(s, schur_pairs_, model_.kernel);
+        nb_.pairs(s.x, n, preconditioner_pairs_);
+        preconditioner_->setup(s, preconditioner_pairs_, model_.kernel);
       } catch (const std::domain_error& e) {
         throw Diverged(e.what());
       }
-      schur_step_ = step_index_;
-      schur_sorts_ = nb_.sorts();
+      preconditioner_step_ = step_index_;
+      preconditioner_sorts_ = nb_.sorts();
     }
     std::array<const Real*, Dim> ru;
     std::array<Real*, Dim> ou;
@@ -185,7 +185,7 @@ class ImpIntegrator final : public Integrator<typename M::real_type, M::dim> {
       ru[std::size_t(k)] = r.c[std::size_t(k)];
       ou[std::size_t(k)] = out.c[std::size_t(k)];
     }
-    schur_->apply(ru, r.c[std::size_t(Dim)], ou, out.c[std::size_t(Dim)]);
+    preconditioner_->apply(ru, r.c[std::size_t(Dim)], ou, out.c[std::size_t(Dim)]);
   }
 
   // The weights of the acoustic energy norm, and the rule's domain: rho_n+1 = rho_n + dt d must
@@ -279,9 +279,9 @@ class ImpIntegrator final : public Integrator<typename M::real_type, M::dim> {
   VectorId<Dim> a_, a_star_, x_mid_, u_mid_, grad_;
   FieldId d_, d_star_, rho_mid_, p_mid_, vol_, resid_, div_;
   std::unique_ptr<FixedPointSolver<Real>> solver_;
-  std::unique_ptr<StepPreconditioner<Real, Dim>> schur_;
-  NeighbourPairs<Dim> schur_pairs_;  // the pair list's buffers, refilled at each set-up
-  long step_index_ = 0, schur_step_ = -1, schur_sorts_ = -1;
+  std::unique_ptr<StepPreconditioner<Real, Dim>> preconditioner_;
+  NeighbourPairs<Dim> preconditioner_pairs_;  // the pair list's buffers, refilled at each set-up
+  long step_index_ = 0, preconditioner_step_ = -1, preconditioner_sorts_ = -1;
   double evaluations_s_ = 0;
   ResidualStats last_;
   Powers last_powers_;

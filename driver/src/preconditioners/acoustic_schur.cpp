@@ -178,7 +178,7 @@ struct AcousticSchur<Real, Dim>::Impl {
       BandCholesky& b = block.band;
       b.n = L.start[ln + 1] - L.start[ln];
       const std::uint32_t jump = std::uint32_t(std::max<std::size_t>(8, b.n / 2));
-      // part[e]: which part of its segment entry e is in.
+      // The end of the part that starts at entry first of a segment ending at end.
       const auto part_end = [&](std::size_t first, std::size_t end) {
         std::size_t e = first + 1;
         while (e < end && r.rank[e] - r.rank[e - 1] <= jump) ++e;

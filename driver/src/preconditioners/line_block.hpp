@@ -73,7 +73,8 @@ struct LineBlock {
     Eigen::MatrixXd UtZ(m, m);
     for (Eigen::Index r = 0; r < m; ++r) UtZ.row(r) = Z.row(Eigen::Index(seam[std::size_t(r)]));
     capacitance.compute(Eigen::MatrixXd::Identity(m, m) + S * UtZ);
-    return std::isfinite(capacitance.determinant()) && capacitance.determinant() != 0.0;
+    const double det = capacitance.determinant();
+    return std::isfinite(det) && det != 0.0;
   }
 
   void solve(double* x) const {

@@ -113,7 +113,7 @@ class StepController {
 
   // False when the step cannot be halved any more.
   bool reject() {
-    if (!adaptive_ || 0.5 * dt_ < dt_min_ * (1 - 1e-12)) return false;
+    if (!adaptive_ || !can_halve()) return false;
     if (cheapest_) {
       reason_ = {Reason::failed, dt_ / unit_, 0, 0, 0};
       probe_from_ = -1;
@@ -130,7 +130,7 @@ class StepController {
     ++accepted_;
     sum_dt_ += dt;
     min_dt_ = accepted_ == 1 ? dt : std::min(min_dt_, dt);
-    if (cheapest_ && adaptive_) return accept_cheapest(dt, work);
+    if (cheapest()) return accept_cheapest(dt, work);
     if (just_grown_) wait_ = grow_after_;
     just_grown_ = false;
     if (adaptive_ && ++since_change_ >= wait_ && dt_ < dt_max_) {
@@ -167,6 +167,7 @@ class StepController {
   double cfl_min_used() const { return accepted_ ? min_dt_ / unit_ : 0.0; }
 
   // What a restart must continue with (the costs and the last decision: goal cheapest only).
+  // The probe and the last verdict (decision_fields values), then the levels' costs.
   std::vector<double> cost_state() const {
     std::vector<double> v{double(probe_from_), double(probe_up_), double(int(reason_.kind)), reason_.cfl,
                           reason_.work, reason_.other_cfl, reason_.other_work};
@@ -174,11 +175,11 @@ class StepController {
     return v;
   }
   void set_cost_state(const std::vector<double>& v) {
-    if (v.size() < 7) return;
+    if (v.size() < decision_fields) return;
     probe_from_ = int(v[0]);
     probe_up_ = v[1] != 0;
     reason_ = {Reason::Kind(int(v[2])), v[3], v[4], v[5], v[6]};
-    cost_.assign(v.begin() + 7, v.end());
+    cost_.assign(v.begin() + decision_fields, v.end());
   }
   std::array<double, 3> state_reals() const { return {dt_, sum_dt_, min_dt_}; }
   std::array<long, 5> state_counts() const { return {since_change_, rejected_, accepted_, wait_, just_grown_}; }
@@ -194,6 +195,8 @@ class StepController {
   }
 
  private:
+  static constexpr std::size_t decision_fields = 7;
+  bool can_halve() const { return 0.5 * dt_ >= dt_min_ * (1 - 1e-12); }
   // The level of a step size: dt = dt_max / 2^level.
   int level(double dt) const { return int(std::lround(std::log2(dt_max_ / dt))); }
   double at_level(int k) const { return std::ldexp(dt_max_, -k); }
@@ -224,7 +227,7 @@ class StepController {
       return;
     }
     if (++since_change_ < wait_) return;
-    const bool can_up = k > 0, can_down = 0.5 * dt_ >= dt_min_ * (1 - 1e-12);
+    const bool can_up = k > 0, can_down = can_halve();
     const bool up = can_up && (probe_up_ || !can_down);
     if (!up && !can_down) return;
     probe_from_ = k;
