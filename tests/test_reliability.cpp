@@ -378,7 +378,7 @@ TEST(Options, EveryOptionSaysWhereItApplies) {
   std::vector<impsph::RunConfig> runs;
   for (const std::string scheme : {"imp-geometric", "rk4"})
     for (const std::string solver : {"relax", "anderson", "newton"})
-      for (auto relax : {impsph::Relaxation::fixed, impsph::Relaxation::automatic})
+      for (auto relax : {impsph::Relaxation::fixed, impsph::Relaxation::automatic, impsph::Relaxation::geometric})
         for (auto control : {impsph::DtControl::adaptive, impsph::DtControl::fixed})
           for (const std::string& scene : impsph::scene_names())
             for (const std::string& eos : impsph::eos_names(impsph::Equations{}))

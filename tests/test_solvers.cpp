@@ -182,6 +182,34 @@ TEST(Relaxation, IsTheStationaryIteration) {
   EXPECT_DOUBLE_EQ(relax->relax_factor(), 0.4);
 }
 
+// The geometric schedule is the same iteration with f_k = 1 - (1 - f_0) ratio^k at update k:
+// the error is the product of (f_k I + (1 - f_k) A), and the factor reported is the last one.
+TEST(Relaxation, GeometricScheduleShrinksOneMinusAlphaEachIteration) {
+  const int components = 3, n = 5, iters = 8;
+  const LinearMap g = skew_map(components * n, 0.2, 0.6, 9u);
+  const int size = components * n;
+  const Eigen::MatrixXd I = Eigen::MatrixXd::Identity(size, size);
+  const Eigen::VectorXd zstar = (I - g.A).lu().solve(g.b);
+  const Eigen::VectorXd z0 = Eigen::VectorXd::Constant(size, 0.3);
+  SolverSettings s;
+  s.solver = "relax";
+  s.relax = Relaxation::geometric;
+  s.alpha = 0.4;
+  s.alpha_ratio = 0.5;
+  PlainStore store(n);
+  auto relax = make_solver<double>(s, store, components);
+  const auto zs = iterate(*relax, store, components, g, z0, iters);
+  Eigen::VectorXd e = z0 - zstar;
+  double f = s.alpha;
+  for (int k = 1; k <= iters; ++k) {
+    e = (f * I + (1 - f) * g.A) * e;
+    EXPECT_LT((zs[std::size_t(k)] - zstar - e).norm(), 1e-13) << k;
+    if (k < iters) f = 1 - s.alpha_ratio * (1 - f);
+  }
+  EXPECT_DOUBLE_EQ(relax->relax_factor(), f);
+  EXPECT_GT(f, 0.99);  // 1 - 0.6 / 2^7: the schedule did move
+}
+
 // Newton on the 20-unknown affine map from zero: the iterates' errors against its fixed point.
 std::vector<double> newton_errors(int krylov_dim, int iters) {
   const int components = 2, n = 10, size = components * n;

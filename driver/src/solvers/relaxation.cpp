@@ -1,5 +1,7 @@
 // Relaxation, as published: z <- f z + (1 - f) G(z). With --relax auto, AQUAgpusph's rule: after
 // an iteration whose residual fell by less than the factor mindec, f <- inc + (1 - inc) f.
+// With --relax geometric, the schedule the paper describes ("begins at 0.99 and is increased
+// geometrically"): 1 - f <- ratio (1 - f) after every iteration, whatever the residual did.
 // For the acoustic map (Jacobian skew-adjoint, spectrum i beta, |beta| up to B ~ CFL) it
 // converges for 1 - f < 2 / (1 + B^2), at best by B / sqrt(1 + B^2) per iteration.
 #include <limits>
@@ -23,6 +25,7 @@ class RelaxationSolver final : public FixedPointSolver<Real> {
   bool update(const Block<Real>& z, const Block<Real>& g, int iteration, double residual) override {
     if (s_.relax == Relaxation::automatic && iteration > 0 && residual > s_.mindec * prev_)
       f_ = s_.inc + (1 - s_.inc) * f_;
+    if (s_.relax == Relaxation::geometric && iteration > 0) f_ = 1 - s_.alpha_ratio * (1 - f_);
     prev_ = residual;
     const Real f = Real(f_), keep = Real(1) - f;
     const long long n = (long long)z.n;

@@ -10,7 +10,7 @@
 
 namespace impsph {
 
-enum class Relaxation { fixed, automatic };
+enum class Relaxation { fixed, automatic, geometric };
 
 struct SolverSettings {
   std::string solver = "anderson";
@@ -18,6 +18,7 @@ struct SolverSettings {
   double alpha = 0.0;   // relaxation factor (auto: its starting value f0)
   double mindec = 0.2;  // auto: f grows after an iteration whose residual fell by less than this factor
   double inc = 0.25;    // auto: f <- inc + (1 - inc) f
+  double alpha_ratio = 1.0;  // geometric: 1 - f <- ratio (1 - f) after every iteration
   int anderson_depth = 20;
   double anderson_damping = 0.7;
   int krylov_dim = 30;  // Newton-Krylov: GMRES restart length
@@ -38,15 +39,22 @@ inline const options::Table<SolverSettings>& solver_options() {
       return [=](const S& s) {
         if (ok(s)) return std::string();
         std::string now = "--solver " + s.solver;
-        if (s.solver == "relax") now += s.relax == Relaxation::automatic ? " --relax auto" : " --relax fixed";
+        if (s.solver == "relax")
+          now += s.relax == Relaxation::automatic   ? " --relax auto"
+                 : s.relax == Relaxation::geometric ? " --relax geometric"
+                                                    : " --relax fixed";
         return std::string("--") + option + " applies to the IMP schemes with " + where + ", not " + now;
       };
     };
     const auto relax = [](const S& s) { return s.solver == "relax"; };
     const auto relax_auto = [](const S& s) { return s.solver == "relax" && s.relax == Relaxation::automatic; };
+    const auto relax_geometric = [](const S& s) { return s.solver == "relax" && s.relax == Relaxation::geometric; };
     const auto anderson = [](const S& s) { return s.solver == "anderson"; };
     const auto newton = [](const S& s) { return s.solver == "newton"; };
-    t.push_back(options::choice("relax", &S::relax, {{"fixed", Relaxation::fixed}, {"auto", Relaxation::automatic}},
+    t.push_back(options::choice("relax", &S::relax,
+                                {{"fixed", Relaxation::fixed},
+                                 {"auto", Relaxation::automatic},
+                                 {"geometric", Relaxation::geometric}},
                                 "relaxation rule")
                     .when_given(only_with("relax", relax, "--solver relax")));
     t.push_back(options::number("alpha", &S::alpha, "relaxation factor (auto: its starting value)")
@@ -58,6 +66,11 @@ inline const options::Table<SolverSettings>& solver_options() {
     t.push_back(options::number("inc", &S::inc, "auto relaxation: f <- inc + (1 - inc) f")
                     .require<double>([](double v) { return v > 0 && v <= 1; }, "be in (0, 1]")
                     .when_given(only_with("inc", relax_auto, "--solver relax --relax auto")));
+    t.push_back(options::number("alpha-ratio", &S::alpha_ratio,
+                                "geometric relaxation: 1 - f <- ratio (1 - f) after every iteration")
+                    .require<double>([](double v) { return v > 0 && v <= 1; }, "be in (0, 1]")
+                    .when_given(only_with("alpha-ratio", relax_geometric, "--solver relax --relax geometric"))
+                    .later_addition());
     t.push_back(options::number("anderson-depth", &S::anderson_depth, "Anderson: differences kept (m)")
                     .require<long long>([](long long v) { return v >= 1 && v <= 100; }, "be in [1, 100]")
                     .when_given(only_with("anderson-depth", anderson, "--solver anderson")));
