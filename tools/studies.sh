@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# Regenerates every study under docs/ (tables, reports, figures) from a built impsph: about an hour
-# on 2 cores. STUDIES="impact cost" runs some of them; the runs themselves go to WORK (default
+# Regenerates every study under docs/ (tables, reports, figures) from a built impsph: about two
+# hours on 2 cores (the paper's own set-up, "paper", is 40 minutes of it; "fair" runs one thread,
+# one run at a time, for its wall times). STUDIES="impact cost" runs some of them; the runs themselves go to WORK (default
 # out/studies), only their tables, reports and figures are copied into docs/.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
@@ -10,7 +11,7 @@ study() { OMP_WAIT_POLICY=PASSIVE /usr/bin/python3 "$root/tools/study.py" --imps
 # The top-level files of a study's output (not its runs/) into a docs folder.
 publish() { mkdir -p "$2"; find "$1" -maxdepth 1 -type f -exec cp {} "$2/" \; ; }
 
-for s in ${STUDIES:-impact cost defaults stability dispersion accuracy scaling}; do
+for s in ${STUDIES:-impact cost defaults stability dispersion accuracy scaling fair paper}; do
   echo "== $s ($(date -u +%H:%M:%S))"
   case $s in
     impact) study impact --out "$work/impact" --threads 1
@@ -23,8 +24,9 @@ for s in ${STUDIES:-impact cost defaults stability dispersion accuracy scaling};
                 --machs 0.1,0.01 --t-flow 0.1 --tols "" --iter-caps "" --jobs 2
               publish "$work/accuracy" "$root/docs/accuracy"
               for d in "$work/accuracy"/*_ma*/; do publish "$d" "$root/docs/accuracy/$(basename "$d")"; done ;;
-    scaling) study scaling --out "$work/scaling" --threads 2 \
-               --sizes 2:100:3,2:316:1,2:1000:0.1,3:22:3,3:46:1,3:64:0.25 && publish "$work/scaling" "$root/docs" ;;
+    scaling) study scaling --out "$work/scaling" --threads 2 && publish "$work/scaling" "$root/docs" ;;
+    fair) study fair --out "$work/fair" --docs "$root/docs/fair" ;;
+    paper) study impact --out "$work/paper" --preset aquagpusph --jobs 2 --threads 1 --docs "$root/docs/paper_preset" ;;
     *) echo "unknown study $s" >&2; exit 2 ;;
   esac
 done

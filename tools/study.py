@@ -1,13 +1,16 @@
 #!/usr/bin/python3
 """impsph studies: run the driver and chart the results.
 
-  study.py impact    [SCENE] --out DIR [--full] [--preset aquagpusph]   Fig. 1 and Fig. 2 (old vs new IMP, CFL 10)
+  study.py impact    [SCENE] --out DIR [--full] [--preset aquagpusph] [--jobs N] [--reuse]
+                     Fig. 1 and Fig. 2 (old vs new IMP, CFL 10)
   study.py accuracy  [SCENE] --out DIR [--full] [--jobs N]   accuracy against cost of every scheme (CFL, tol, caps)
                      [--scenes A,B --machs 0.1,0.01 --t-flow T]  one study per scene and Mach, and which_scheme.md
   study.py stability [SCENE] --out DIR [--full] [--jobs N]   scheme x CFL stability map through t c0 = 3
   study.py cost      --out DIR [--sizes 100:3,316:1]         sweeps and wall per t c0, defaults against relaxation
   study.py dispersion --out DIR [--nx 32]                    acoustic wave: phase speed and amplitude against CFL
   study.py scaling   --out DIR [--sizes 2:100:3,...]         time to solution against particle count
+  study.py fair      --out DIR [--machs 0.1,0.01,0.001] [--nxs 64,128,256] [--docs DIR]
+                     Taylor-Green at equal accuracy in wall time: windows, floors, which scheme when
   study.py defaults  --out DIR [--candidate NAME=OPTIONS]    the defaults grid (CFL 0.25-20, rules, positions, sizes)
 
 SCENE is any scene of `impsph run --help` (normal-impact unless given, acoustic-wave, taylor-green, ...).
@@ -23,7 +26,7 @@ import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-from impsph_tools import accuracy, batch, cost, defaults, dispersion, impact, runs, scaling, stability  # noqa: E402,E501
+from impsph_tools import accuracy, batch, cost, defaults, dispersion, fair, impact, runs, scaling, stability  # noqa: E402,E501
 
 
 def matplotlib_pyplot():
@@ -33,16 +36,55 @@ def matplotlib_pyplot():
     return plt
 
 
+def cmd_fair(a):
+    os.makedirs(a.out, exist_ok=True)
+    fair.REUSE = a.reuse
+    t0 = time.monotonic()
+    windows, rows = [], []
+    for mach in a.machs:
+        t_flow, w = fair.window(a.impsph, a.out, mach)
+        windows.append(w)
+        print(f"Ma {mach:g}: window to t U/L = {t_flow:g}")
+        rows += fair.run_mach(a.impsph, a.out, mach, t_flow, a.nxs)
+    batch.write_rows(os.path.join(a.out, "fair.csv"), fair.CSV_HEADER, rows)
+    runs.write_csv(os.path.join(a.out, "windows.csv"), fair.WINDOW_HEADER, windows)
+    rows = fair.read(os.path.join(a.out, "fair.csv"))  # what the report cites is what the table holds
+    header = (f"# Where the IMP pays: Taylor-Green at equal accuracy\n\n{len(rows)} runs (and {len(windows)} window "
+              f"runs), one thread each, one at a time, on {fair.cpu_name()}; {time.monotonic() - t0:.0f} s in all. "
+              "Data: fair.csv, windows.csv (`tools/study.py fair`).")
+    with open(os.path.join(a.out, "which_scheme.md"), "w") as f:
+        f.write(fair.report(rows, windows, header))
+    files = [os.path.join(a.out, n) for n in ("fair.csv", "windows.csv", "which_scheme.md")]
+    files.append(fair.plot(rows, a.out, matplotlib_pyplot()))
+    if a.docs:
+        os.makedirs(a.docs, exist_ok=True)
+        for f in files:
+            shutil.copy(f, os.path.join(a.docs, os.path.basename(f)))
+    for f in files:
+        print("wrote", f)
+    return 0
+
+
+def panel_list(text):
+    panels = tuple(text.split(","))
+    unknown = [p for p in panels if p not in impact.PANELS]
+    if unknown:
+        raise argparse.ArgumentTypeError(f"unknown panel {', '.join(unknown)} (panels: {', '.join(impact.PANELS)})")
+    return panels
+
+
 def cmd_impact(a):
     os.makedirs(a.out, exist_ok=True)
     preset = impact.PRESETS.get(a.preset, {})
     nx = a.nx or preset.get("nx") or (200 if a.full else 100)
     hdx = a.hdx or preset.get("hdx", 2.0)
     mach = a.mach or preset.get("mach", 0.1)
-    panels = preset.get("panels", ("converged", "paper"))
+    alpha_ratio = a.alpha_ratio or preset.get("alpha_ratio", 1.0)
+    panels = a.panels or preset.get("panels", ("converged", "paper"))
     t0 = time.monotonic()
     results = impact.run_impact(a.impsph, a.out, nx=nx, cfl=a.cfl, iters=a.iters, alpha=a.alpha, mach=mach,
-                                hdx=hdx, tol=a.tol, panels=panels, t_end=a.t_end, threads=a.threads, scene=a.scene)
+                                hdx=hdx, tol=a.tol, panels=panels, t_end=a.t_end, threads=a.threads, scene=a.scene,
+                                alpha_ratio=alpha_ratio, jobs=a.jobs, reuse=a.reuse)
     for panel, (caption, per_scheme) in results.items():
         print(f"{panel}: {caption}")
         for scheme, (d, code, s) in per_scheme.items():
@@ -55,9 +97,23 @@ def cmd_impact(a):
     table = os.path.join(a.out, "impact.csv")
     runs.write_csv(table, impact.CSV_HEADER, [[r[k] for k in impact.CSV_HEADER] for r in impact.summary_rows(results)])
     files.append(table)
+    lag = impact.lag_rows(results)
+    if lag:
+        files.append(os.path.join(a.out, "fig1_lag.csv"))
+        runs.write_csv(files[-1], impact.LAG_HEADER, lag)
     if a.docs:  # the figures and numbers the README shows
+        os.makedirs(a.docs, exist_ok=True)
         for f in files:
             shutil.copy(f, os.path.join(a.docs, os.path.basename(f)))
+        if a.preset:  # and, for a preset, every run's tables and summary.json beside the figures
+            for panel, (_, per_scheme) in results.items():
+                for scheme, (d, _, _) in per_scheme.items():
+                    dest = os.path.join(a.docs, panel, scheme)
+                    os.makedirs(dest, exist_ok=True)
+                    for name in sorted(os.listdir(d)):
+                        if name.endswith((".csv", ".json")):
+                            shutil.copy(os.path.join(d, name), os.path.join(dest, name))
+                            files.append(os.path.join(dest, name))
     for f in files:
         print("wrote", f)
     print(f"wall time {time.monotonic() - t0:.0f} s")
@@ -103,13 +159,25 @@ def cmd_accuracy(a):
     if len(scenes) == 1 and len(machs) == 1:
         accuracy_one(a, scenes[0], machs[0], a.out)
         return 0
-    studies = [(scene, mach, accuracy_one(a, scene, mach, os.path.join(a.out, f"{scene}_ma{mach:g}")))
-               for scene in scenes for mach in machs]
+    def rows(scene, mach):
+        out = os.path.join(a.out, f"{scene}_ma{mach:g}")
+        if a.from_tables:
+            return accuracy.read_rows(os.path.join(out, "accuracy.csv"))
+        return accuracy_one(a, scene, mach, out)
+
+    studies = [(scene, mach, rows(scene, mach)) for scene in scenes for mach in machs]
     t_text = f"t U / L = {a.t_flow:g} (t c0 = {a.t_flow:g} / Ma)" if a.t_flow else f"t c0 = {a.t_end:g}"
-    text = (f"# Which scheme when\n\nFor each scene and Mach number (2D, to {t_text}), the cheapest run "
-            "(fewest sweeps per unit t c0) that reaches each target, and the cheapest run of the next best scheme "
-            "with the ratio of their costs. Velocity errors against the exact solution (acoustic-wave, "
-            "taylor-green) or an rk4 reference at a small step (normal-impact). Per study: "
+    text = (f"# Which scheme when\n\nFor each scene and Mach number (2D, to {t_text}), the cheapest fair run "
+            "(fewest sweeps per unit t c0) that reaches each target, with all its errors, and the cheapest fair run "
+            "of the next best scheme with the ratio of their costs. Fair: not below "
+            f"{accuracy.CANCEL:g} x the floor (the error of the rk4 run at the smallest CFL, against the exact "
+            "solution: the spatial error no time scheme removes; a run below it got there by error "
+            f"cancellation), and its other errors (a velocity target: the density; the energy target: both "
+            f"fields) within {accuracy.OTHER_FACTOR:g} times the best of any run at up to "
+            f"{accuracy.RIVAL_COST:g} times its sweeps or the next dearer one. Velocity errors against the exact solution "
+            "(acoustic-wave, taylor-green) or an rk4 reference at a small step (normal-impact, no floor). Cost in "
+            "sweeps: the wall time of these runs (one thread each, two at a time, N = 1024) is mostly overhead; "
+            "wall time at equal accuracy, one run at a time, is in docs/fair/which_scheme.md. Per study: "
             "SCENE_maMACH/accuracy.md.\n\n" + accuracy.which_scheme_when(studies))
     write_report(os.path.join(a.out, "which_scheme.md"), text)
     return 0
@@ -175,9 +243,10 @@ def cmd_scaling(a):
     t0 = time.monotonic()
     rows = scaling.run_all(a.impsph, a.out, a.sizes, a.cfl, a.threads)
     header = (f"# Time to solution: normal impact, requested CFL {a.cfl:g}, Ma {batch.MACH:g}\n\n"
-              f"{len(rows)} runs in {time.monotonic() - t0:.0f} s, {a.threads} thread(s) each.")
+              f"{len(rows)} runs one after the other in {time.monotonic() - t0:.0f} s, {a.threads} thread(s) each, "
+              f"on {fair.cpu_name()}.")
     return publish(a.out, "time_to_solution", scaling.CSV_HEADER, rows, scaling.report(rows, header),
-                   [scaling.plot(rows, a.out, matplotlib_pyplot())])
+                   [scaling.plot(rows, a.out, matplotlib_pyplot(), fair.cpu_name())])
 
 
 def scaling_sizes(text):
@@ -275,15 +344,30 @@ def main(argv=None):
     s.add_argument("--cfl", type=float, default=10.0, help="the requested CFL of both panels (default 10)")
     s.add_argument("--tol", type=float, default=1e-8, help="converged panel: the fixed-point tolerance")
     s.add_argument("--iters", type=int, default=1600, help="paper panel: relaxed iterations per step")
-    s.add_argument("--alpha", type=float, default=0.99, help="paper panel: relaxation factor")
+    s.add_argument("--alpha", type=float, default=0.99, help="paper panel: relaxation factor (its start)")
+    s.add_argument("--alpha-ratio", type=float, default=0,
+                   help="paper panel: 1 - alpha shrinks by this factor each iteration (default 1: held, or the preset's)")
+    s.add_argument("--panels", type=panel_list,
+                   help=f"comma-separated, of {','.join(impact.PANELS)} (default converged,paper, or the preset's)")
+    s.add_argument("--jobs", type=int, default=1, help="runs at a time (default 1)")
+    s.add_argument("--reuse", action="store_true", help="read runs already in --out instead of running them again")
     s.add_argument("--mach", type=float, default=0, help="U / c0 (default 0.1, or the preset's)")
     s.add_argument("--hdx", type=float, default=0, help="h / dx (default 2, or the preset's)")
     s.add_argument("--t-end", type=float, default=3.0, help="end time in t c0 (default 3)")
     s.add_argument("--threads", type=int, default=0, help="threads per run (default: the driver's)")
     s.add_argument("--preset", choices=sorted(impact.PRESETS),
-                   help="aquagpusph: the paper's own runs (nx 400, h = 4 dx, Ma 0.01), paper panel only; minutes")
+                   help="aquagpusph: the paper's own runs (nx 400, h = 4 dx, Ma 0.01, alpha raised geometrically) "
+                        "and the same set-up converged; half an hour a run on one thread")
     s.add_argument("--docs", help="also copy the figures and impact.csv here (docs/: what the README shows)")
     s.set_defaults(func=cmd_impact)
+
+    s = sub.add_parser("fair", help="Taylor-Green at equal accuracy in wall time, inside the vortex's window")
+    s.add_argument("--out", required=True)
+    s.add_argument("--machs", type=float_list, default=list(fair.MACHS), help="Mach numbers (default 0.1,0.01,0.001)")
+    s.add_argument("--nxs", type=int_list, default=list(fair.NXS), help="resolutions (default 64,128,256)")
+    s.add_argument("--reuse", action="store_true", help="read runs already in --out instead of running them again")
+    s.add_argument("--docs", help="also copy the tables, the report and the chart here")
+    s.set_defaults(func=cmd_fair, scene=fair.SCENE)
 
     s = sub.add_parser("cost", help="sweeps and wall time per t c0: defaults against the paper's relaxation")
     s.add_argument("--out", required=True)
@@ -305,6 +389,8 @@ def main(argv=None):
     s.add_argument("--machs", type=float_list, default=[], help="comma-separated Mach numbers (default 0.1)")
     s.add_argument("--t-flow", type=float, default=0,
                    help="end time in t U / L instead of t c0 (t c0 = t-flow / Ma: the same flow at every Mach)")
+    s.add_argument("--from-tables", action="store_true",
+                   help="with --scenes/--machs: rewrite which_scheme.md from the accuracy.csv files under --out")
     s.set_defaults(func=cmd_accuracy)
 
     s = sub.add_parser("dispersion", help="phase speed and amplitude of the acoustic wave against CFL")
@@ -318,8 +404,8 @@ def main(argv=None):
     s = sub.add_parser("scaling", help="time to solution against particle count (the defaults, CFL 10)")
     s.add_argument("--out", required=True)
     s.add_argument("--sizes", type=scaling_sizes,
-                   default=scaling_sizes("2:100:3,2:178:3,2:316:3,2:562:1,2:1000:0.3,3:22:3,3:32:3,3:46:1,3:64:0.5"),
-                   help="dim:nx:t_end triples (a shorter t_end is scaled to t c0 = 3)")
+                   default=scaling_sizes("2:100:3,2:178:3,2:316:3,3:22:3,3:32:3,3:46:3"),
+                   help="dim:nx:t_end triples (a shorter t_end is shown at that end, labelled, never scaled)")
     s.add_argument("--cfl", type=float, default=10.0)
     s.add_argument("--threads", type=int, default=2)
     s.set_defaults(func=cmd_scaling, scene=runs.SCENE)

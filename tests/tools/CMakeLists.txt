@@ -30,6 +30,12 @@ add_test(NAME Tools.Layers COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/
 add_test(NAME Tools.BenchGate COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_bench_gate.py)
 set_tests_properties(Tools.BenchGate PROPERTIES TIMEOUT 60)
 
+# docs/results.md's "which scheme when" table against the accuracy studies' tables.
+add_test(NAME Tools.WhichNumbers COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_which_numbers.py)
+
+# docs/paper_preset/README.md's numbers against the preset's runs beside it.
+add_test(NAME Tools.PaperNumbers COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_paper_numbers.py)
+
 # The README's numbers of the main job against docs/impact.csv.
 add_test(NAME Tools.ImpactNumbers COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_impact_numbers.py)
 

@@ -74,6 +74,18 @@ class ImpactNumbers(unittest.TestCase):
         self.assertTrue(printed(old_final, float(old["drift_final"])))
         self.assertEqual(int(times), int(float(old["drift_final"]) / float(new["drift_final"])))
 
+    def test_fig1_lag(self):
+        with open(os.path.join(ROOT, "docs", "fig1_lag.csv")) as f:
+            lag = [r for r in csv.DictReader(f) if r["panel"] == "paper"]
+        first, last, behind, steps = self.find(r"the median ratio of the new rule's residual to the old one's is "
+                                               r"([\d.]+) at the first iteration and ([\d.]+) at the last, where the "
+                                               r"new rule is behind in (\d+) of the (\d+) steps")
+        self.assertEqual((int(lag[0]["iteration"]), int(lag[-1]["iteration"])), (0, 1599))
+        self.assertTrue(printed(first, float(lag[0]["new_over_old_median"])))
+        self.assertTrue(printed(last, float(lag[-1]["new_over_old_median"])))
+        self.assertEqual((int(behind), int(steps)), (int(lag[-1]["steps_new_above"]), int(lag[-1]["steps"])))
+        self.assertGreater(float(last), 1)  # "lags": behind at the end
+
     def test_every_run_ended_ok(self):
         self.assertEqual({r["status"] for r in self.t.values()}, {"ok"})
 

@@ -57,10 +57,14 @@ class Studies(unittest.TestCase):
         # and the driver's defaults, adaptive, for rk4 and the new IMP with both positions)
         lines = 3 + 5 * batch.has_anderson(BINARY)
         self.assertEqual(len(rows), lines * 2)
-        for r in rows:  # a cell holds exactly when the run did what was asked and kept the energy
-            expected = (r["status"] == "ok" and int(r["unconverged_steps"]) == 0 and
-                        abs(float(r["drift_state"])) <= stability.HOLD_DRIFT)
-            self.assertEqual(r["holds"] == "True", expected, r)
+        for r in rows:  # stable: exit 0; conserving: ended within 1e-6 of E0; holds: both, all converged
+            stable = r["status"] == "ok"
+            conserving = r["status"] in runs.FINISHED and abs(float(r["drift_state"])) <= stability.CONSERVE_DRIFT
+            self.assertEqual(r["stable"] == "True", stable, r)
+            self.assertEqual(r["conserving"] == "True", conserving, r)
+            self.assertEqual(r["holds"] == "True", stable and conserving and int(r["unconverged_steps"]) == 0, r)
+        # The two marks differ somewhere: an explicit scheme is stable at a small CFL without conserving.
+        self.assertTrue(any(r["stable"] == "True" and r["conserving"] == "False" for r in rows))
         # Adaptive rk4 at CFL 8 does not diverge: its step is cut (far) below the requested CFL (its
         # energy may still leave --energy-bound: "suspect" is a run that reached its end).
         if batch.has_anderson(BINARY):
@@ -139,15 +143,18 @@ class Studies(unittest.TestCase):
         self.assertLess(float(rk4["amplitude_per_period"]), 1 - 1e-4)  # rk4 damps the wave
         self.assert_png("dispersion.png")
 
-    def test_scaling_scales_short_runs_to_the_end(self):
-        study("scaling", "--out", self.out, "--sizes", "2:12:0.5,2:16:1.5", "--threads", "1")
+    def test_scaling_never_scales_a_short_run(self):
+        study("scaling", "--out", self.out, "--sizes", "2:12:0.5,2:16:3", "--threads", "1")
         header, rows = read_rows(os.path.join(self.out, "time_to_solution.csv"))
         self.assertEqual(header, scaling.CSV_HEADER)
         self.assertEqual([int(r["particles"]) for r in rows], [144, 256])
-        for r in rows:  # wall and sweeps to t c0 = 3 from what ran
-            factor = 3.0 / float(r["t_c0"])
-            self.assertAlmostEqual(float(r["wall_to_end_s"]), float(r["wall_s"]) * factor, delta=1e-3)
-            self.assertAlmostEqual(float(r["sweeps_to_end"]), float(r["sweeps"]) * factor, places=3)
+        short, full = rows
+        self.assertEqual(float(short["t_c0"]), 0.5)  # stopped where it was asked to: no figure "to the end"
+        self.assertEqual((short["wall_to_end_s"], short["sweeps_to_end"], short["scaled_to"]), ("", "", ""))
+        self.assertEqual(float(full["wall_to_end_s"]), float(full["wall_s"]))  # its own time, measured
+        self.assertEqual(float(full["sweeps_to_end"]), float(full["sweeps"]))
+        with open(os.path.join(self.out, "time_to_solution.md")) as f:
+            self.assertIn("0.5 (only this far)", f.read())
         self.assert_png("time_to_solution.png")
 
     def test_defaults_grid_reports_every_cell(self):

@@ -8,7 +8,7 @@ import unittest
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "tools"))
 
-from impsph_tools import accuracy, batch, runs, stability  # noqa: E402
+from impsph_tools import accuracy, batch, fair, impact, runs, stability  # noqa: E402
 
 
 class RelaxationRule(unittest.TestCase):
@@ -25,6 +25,63 @@ class RelaxationRule(unittest.TestCase):
     def test_alpha_grows_with_cfl(self):
         alphas = [batch.relaxation(c)[0] for c in (0.5, 1, 2, 5, 10, 20)]
         self.assertEqual(alphas, sorted(alphas))
+
+
+def fair_row(line, cfl, wall, u, rho, nx=128, floor=0.002, mach=0.01, status="ok"):
+    return {"mach": mach, "nx": nx, "line": line, "cfl": cfl, "tol": "", "status": status, "wall_s": wall,
+            "sweeps": 1.0, "velocity_error": u, "density_error": rho, "energy_error": 0.0, "floor": floor,
+            "below_floor": u < fair.CANCEL * floor}
+
+
+class FairChoice(unittest.TestCase):
+    """study.py fair's "which scheme when": equal accuracy, the floor and the other error."""
+
+    def test_picks_the_cheapest_that_meets_the_target(self):
+        rows = [fair_row("rk4", 0.5, 10.0, 0.002, 1.0), fair_row("rk4", 2.5, 2.0, 0.0021, 1.0),
+                fair_row("imp schur (positions mid)", 100, 1.0, 0.0025, 1.2),
+                fair_row("imp schur (positions mid)", 400, 0.5, 0.02, 1.0)]  # cheapest, misses the target
+        nx, best, rk4 = fair.choose(rows, 0.01, 0.01)
+        self.assertEqual(nx, 128)
+        self.assertEqual((best["line"], best["cfl"]), ("imp schur (positions mid)", 100))
+        self.assertEqual(rk4["cfl"], 2.5)
+
+    def test_a_run_below_the_floor_is_never_chosen(self):
+        rows = [fair_row("rk4", 0.5, 10.0, 0.002, 1.0), fair_row("rk4", 2.5, 2.0, 0.0021, 1.0),
+                fair_row("imp anderson", 5, 1.0, 0.001, 1.0)]  # half the floor: cancellation
+        self.assertTrue(rows[2]["below_floor"])
+        self.assertEqual(fair.choose(rows, 0.01, 0.01)[1]["line"], "rk4")
+
+    def test_the_other_error_must_stay_within_its_factor(self):
+        # The cheap run meets the velocity target but its density error is 10 times that of a run
+        # at twice its cost: that run wins.
+        rows = [fair_row("rk4", 0.5, 10.0, 0.002, 1.0), fair_row("rk4", 2.5, 2.0, 0.0021, 1.0),
+                fair_row("imp schur (positions start)", 400, 0.1, 0.003, 1.0)]
+        self.assertEqual(fair.choose(rows, 0.01, 0.01)[1]["line"], "imp schur (positions start)")
+        rows[2]["density_error"] = 10.0
+        rows.append(fair_row("imp schur (positions mid)", 100, 0.2, 0.0025, 1.0))
+        self.assertEqual(fair.choose(rows, 0.01, 0.01)[1]["line"], "imp schur (positions mid)")
+
+    def test_the_resolution_is_the_coarsest_whose_floor_is_a_third_of_the_target(self):
+        rows = [fair_row("rk4", 0.5, 1.0, 0.008, 1.0, nx=64, floor=0.008),
+                fair_row("rk4", 0.5, 5.0, 0.002, 1.0, nx=128, floor=0.002)]
+        self.assertEqual(fair.choose(rows, 0.01, 0.03)[0], 64)   # 0.008 <= 0.03 / 3
+        self.assertEqual(fair.choose(rows, 0.01, 0.01)[0], 128)  # 0.008 > 0.01 / 3
+        self.assertIsNone(fair.choose(rows, 0.01, 0.003))        # no floor <= 0.001
+
+
+class PaperSchedule(unittest.TestCase):
+    def test_held_and_geometric_schedules_say_what_they_are(self):
+        self.assertEqual(impact.schedule_text(0.99, 1.0), "alpha 0.99 held")
+        # 1 - alpha = 0.01 x 0.999^1599 = 2.02e-3 at the last of 1600 iterations
+        self.assertIn("to 0.998", impact.schedule_text(0.99, 0.999))
+
+    def test_geometric_panel_passes_the_ratio(self):
+        args, _ = impact.panel_settings("paper", 10, 1e-8, 1600, 0.99, 0.999)
+        self.assertEqual(args[args.index("--relax") + 1], "geometric")
+        self.assertEqual(args[args.index("--alpha-ratio") + 1], 0.999)
+        args, _ = impact.panel_settings("paper", 10, 1e-8, 1600, 0.99)
+        self.assertEqual(args[args.index("--relax") + 1], "fixed")
+        self.assertNotIn("--alpha-ratio", args)
 
 
 class Planning(unittest.TestCase):
@@ -71,10 +128,11 @@ class Planning(unittest.TestCase):
 
 class WhichSchemeWhen(unittest.TestCase):
     @staticmethod
-    def row(line, cfl, sweeps, vel, energy):
+    def row(line, cfl, sweeps, vel, energy, rho=0.1):
         return {"line": line, "scheme": line.scheme, "solver": line.solver, "cfl": cfl, "tol": 1e-8,
                 "status": "ok", "sweeps": sweeps, "sweeps_per_t_c0": sweeps / 2.0, "wall_per_t_c0": sweeps / 1e3,
-                "velocity_l2": vel, "energy_error": energy, "cfl_mean": cfl, "dt_control": line.dt_control}
+                "velocity_l2": vel, "density_l2": rho, "energy_error": energy, "cfl_mean": cfl,
+                "dt_control": line.dt_control}
 
     def test_cheapest_per_target_and_ratio_to_the_next_scheme(self):
         rk4, imp, imp_adaptive = batch.Line("rk4"), batch.ANDERSON, batch.DEFAULTS
@@ -90,6 +148,25 @@ class WhichSchemeWhen(unittest.TestCase):
         # 1e-6 energy: only the IMP reaches it; its two lines are one scheme, so no other scheme.
         self.assertIn("no other scheme", energy)
         self.assertIn("| 15 |", energy)  # 30 sweeps over t c0 = 2
+
+    def test_a_run_below_the_floor_or_off_in_its_other_errors_is_not_chosen(self):
+        rk4, imp, start = batch.Line("rk4"), batch.ANDERSON, batch.ANDERSON_START
+        rows = [self.row(rk4, 0.5, 100, 5e-3, 1e-4), self.row(rk4, 1.0, 50, 5.1e-3, 1e-4),
+                self.row(imp, 5.0, 20, 2e-3, 1e-9),                 # below 0.9 x the floor 5e-3: cancellation
+                self.row(imp, 2.0, 40, 6e-3, 1e-9),
+                self.row(start, 10.0, 10, 0.5, 1e-9, rho=2.0)]      # conserves, but far off the flow
+        table = accuracy.which_scheme_when([("taylor-green", 0.01, rows)]).splitlines()
+        velocity = next(t for t in table if "velocity error <=" in t)
+        energy = next(t for t in table if "state-energy" in t)
+        self.assertIn("| imp-geometric + anderson at CFL 2, tol 1e-08 |", velocity)  # not CFL 5's cancellation
+        self.assertIn("| 0.005 |", velocity)  # the floor, shown
+        # The energy target: the start-positions run is cheapest but 100 times off in velocity and 20
+        # times in density against the runs at about its cost.
+        self.assertIn("| imp-geometric + anderson at CFL 2, tol 1e-08 |", energy)
+        # On the normal impact (an rk4 reference, no exact solution) there is no floor: the same
+        # rows put the IMP at CFL 5 first.
+        impact = accuracy.which_scheme_when([("normal-impact", 0.01, rows)]).splitlines()
+        self.assertIn("| imp-geometric + anderson at CFL 5, tol 1e-08 |", next(t for t in impact if "velocity error <=" in t))
 
 
 class AndersonDetection(unittest.TestCase):

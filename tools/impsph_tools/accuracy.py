@@ -249,6 +249,14 @@ def report(rows, lines, header):
 
 
 WHEN_TARGETS = [("velocity_l2", 1e-2, "velocity error <= 1 %"), ("energy_error", 1e-6, "state-energy error <= 1e-6")]
+ERRORS = ("velocity_l2", "density_l2", "energy_error")
+# The errors a run chosen for a target must also keep: a field target keeps the other field (the state
+# energy is a conservation property no explicit scheme has; it is shown, not required); the energy
+# target keeps both fields, so a conserving run that is far off the flow is not chosen.
+OTHER_ERRORS = {"velocity_l2": ("density_l2",), "energy_error": ("velocity_l2", "density_l2")}
+CANCEL = 0.9        # exact scenes: an error below CANCEL x the time-converged one is error cancellation
+OTHER_FACTOR = 3.0  # a chosen run's other errors: at most this times the best at about its cost
+RIVAL_COST = 2.0    # "about its cost": at most this times its sweeps
 
 
 def _run_text(r):
@@ -260,26 +268,86 @@ def _run_text(r):
     return text
 
 
-def which_scheme_when(studies):
-    """Markdown: for each (scene, Mach, rows) and target, the cheapest run (sweeps per t c0) that reaches
-    it and its cost ratio to the cheapest run of the next best scheme."""
-    out = ["| scene | Ma | target | cheapest run | sweeps / t c0 | wall s / t c0 | next best scheme | cost ratio |",
-           "|---|---|---|---|---|---|---|---|"]
+def floors(rows):
+    """{metric: the time-converged error}: the field errors of the finished rk4 run at the smallest CFL
+    (against an exact solution that error is the scene's spatial floor)."""
+    rk4 = [r for r in rows if r["scheme"] == "rk4" and r["dt_control"] == "fixed" and runs.finished(r)]
+    if not rk4:
+        return {}
+    finest = min(rk4, key=lambda r: r["cfl"])
+    return {m: finest[m] for m in ("velocity_l2", "density_l2")}
+
+
+def rivals(rows, r, cost):
+    """The runs at about r's cost: those at up to RIVAL_COST times it, and the next dearer run (so that
+    the cheapest run of all is still compared with something)."""
+    near = [q for q in rows if q[cost] <= RIVAL_COST * r[cost]]
+    dearer = [q for q in rows if q[cost] > RIVAL_COST * r[cost]]
+    return near + ([min(dearer, key=lambda q: q[cost])] if dearer else [])
+
+
+def fair_candidates(rows, metric, target, floor):
+    """The runs that reach target in metric, are below CANCEL x the floor in no field error, and whose
+    other errors (OTHER_ERRORS) are within OTHER_FACTOR of the best any such run reaches at about its
+    cost; by sweeps."""
+    def cancelled(r):  # below the floor in any field error
+        return any(r[m] < CANCEL * f for m, f in floor.items())
+
+    usable = [r for r in rows if all(_usable(r, m) or m == "energy_error" and runs.finished(r) for m in ERRORS)
+              and not cancelled(r)]
+
+    def fair(r):
+        if r[metric] > target:
+            return False
+        near = rivals(usable, r, "sweeps")
+        return all(r[m] <= OTHER_FACTOR * min(q[m] for q in near) for m in OTHER_ERRORS[metric])
+
+    return sorted((r for r in usable if fair(r)), key=lambda r: r["sweeps"])
+
+
+def _errors_text(r):
+    return f"velocity {r['velocity_l2']:.2g}, density {r['density_l2']:.2g}, energy {r['energy_error']:.1g}"
+
+
+def which_scheme_when(studies, exact_scenes=("acoustic-wave", "taylor-green")):
+    """Markdown: for each (scene, Mach, rows) and target, the cheapest fair run (fair_candidates: sweeps
+    per t c0) with all its errors, and the cheapest fair run of the next best scheme."""
+    out = ["| scene | Ma | target | floor | cheapest fair run | its errors | sweeps / t c0 | next best scheme | "
+           "cost ratio |", "|---|---|---|---|---|---|---|---|---|"]
     for scene, mach, rows in studies:
-        lines = list(dict.fromkeys(r["line"] for r in rows))
+        floor = floors(rows) if scene in exact_scenes else {}
         for metric, target, text in WHEN_TARGETS:
-            # The cheapest run of each scheme (over its solvers, positions and step controls).
+            f = floor.get(metric)
+            floor_text = f"{f:.3g}" if f is not None else "-"
             per_scheme = {}
-            for c in (cheapest(rows, line, metric, target) for line in lines):
-                if c and (c["scheme"] not in per_scheme or c["sweeps"] < per_scheme[c["scheme"]]["sweeps"]):
-                    per_scheme[c["scheme"]] = c
+            for c in fair_candidates(rows, metric, target, floor):
+                per_scheme.setdefault(c["scheme"], c)
             best = sorted(per_scheme.values(), key=lambda r: r["sweeps"])
             if not best:
-                out.append(f"| {scene} | {mach:g} | {text} | none of the runs | | | | |")
+                why = f" (the floor is {f / target:.2g} x the target)" if f is not None and f > target else ""
+                out.append(f"| {scene} | {mach:g} | {text} | {floor_text} | none of the runs{why} | | | | |")
                 continue
             b = best[0]
             nxt = f"{_run_text(best[1])}: {best[1]['sweeps_per_t_c0']:.0f}" if len(best) > 1 else "no other scheme"
             ratio = f"{best[1]['sweeps'] / b['sweeps']:.1f}x" if len(best) > 1 else "-"
-            out.append(f"| {scene} | {mach:g} | {text} | {_run_text(b)} | {b['sweeps_per_t_c0']:.0f} | "
-                       f"{b['wall_per_t_c0']:.3g} | {nxt} | {ratio} |")
+            out.append(f"| {scene} | {mach:g} | {text} | {floor_text} | {_run_text(b)} | {_errors_text(b)} | "
+                       f"{b['sweeps_per_t_c0']:.0f} | {nxt} | {ratio} |")
     return "\n".join(out) + "\n"
+
+
+def read_rows(path):
+    """accuracy.csv's rows as measure() returns them (numbers as numbers, the line rebuilt)."""
+    import csv
+    out = []
+    with open(path) as f:
+        for r in csv.DictReader(f):
+            row = dict(r)
+            for k in ("cfl", "tol", "sweeps", "wall_s", "energy_error", "velocity_l2", "density_l2", "alpha",
+                      "sweeps_per_t_c0", "wall_per_t_c0", "cfl_mean"):
+                row[k] = float(row[k]) if row[k] not in ("", None) else (None if k in ("tol", "alpha") else math.nan)
+            for k in ("steps", "unconverged_steps"):
+                row[k] = int(row[k])
+            row["max_iters"] = int(row["max_iters"]) if row["max_iters"] else None
+            row["line"] = batch.Line(row["scheme"], row["solver"], row["positions"] or "mid", row["dt_control"])
+            out.append(row)
+    return out

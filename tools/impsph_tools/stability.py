@@ -1,9 +1,12 @@
 """Stability map on a scene (the 2D normal impact by default): every scheme at every CFL through t c0 = t_end.
 
-A cell holds when the run exits 0 with no unconverged step and a state energy within
-HOLD_DRIFT of E0 at the end: |E(t_end) - E0| / E0 <= 1e-6. Otherwise it says why: diverged (exit
-code 3: a non-finite value or a density the scheme cannot use, at t c0 = t_c0_end), unconverged
-steps, or the drift. Its colour is the drift |E(t_end) - E0| / E0 (drift_state of summary.json).
+Two things are marked apart. A cell is stable when the run exits 0: it reached its end with a
+bounded state energy (the driver's --energy-bound, |E - E0| / E0 <= 0.1 by default, turns a run
+whose energy leaves it into exit 4, "suspect"). A cell conserves when the run reached its end with
+a state energy within CONSERVE_DRIFT of E0: |E(t_end) - E0| / E0 <= 1e-6, which only an
+energy-conserving scheme solved to its tolerance can pass. A cell holds when it is both, with no
+unconverged step. Otherwise it says why: diverged (exit code 3: a non-finite value or a density the
+scheme cannot use, at t c0 = t_c0_end), suspect (exit 4), unconverged steps, or the drift. Its colour is the drift |E(t_end) - E0| / E0 (drift_state of summary.json).
 Lines marked "adaptive" run with the driver's step control: where it cut steps, the cell shows the
 mean CFL the run reached. The fixed-step IMPs run with the relaxation rule below (alpha and
 iteration cap per CFL), the adaptive ones with the driver's defaults (Anderson, 50 iterations),
@@ -16,8 +19,9 @@ from . import batch, figures, runs
 
 CSV_HEADER = ["scheme", "cfl", "status", "t_c0_end", "drift_state", "max_state_vs_int", "steps", "sweeps", "wall_s",
               "solver", "positions", "alpha", "max_iters", "unconverged_steps", "residual_worst", "dt_c0",
-              "dt_control", "cfl_mean", "rejected_steps", "holds"]
-HOLD_DRIFT = 1e-6  # |E(t_end) - E0| / E0 of a cell that holds
+              "dt_control", "cfl_mean", "rejected_steps", "holds", "stable", "conserving"]
+CONSERVE_DRIFT = 1e-6  # |E(t_end) - E0| / E0 of a cell that conserves
+HOLD_DRIFT = CONSERVE_DRIFT  # a cell that holds conserves
 DRIFT_FLOOR = 1e-12  # colour-scale floor: drifts below it show as it
 
 
@@ -42,12 +46,23 @@ def measure(results):
                      "residual_worst": s["residual_worst"], "dt_c0": s["dt"] * s["c0"],
                      "dt_control": r.run.line.dt_control, "cfl_mean": s.get("cfl_mean", r.run.cfl),
                      "rejected_steps": s.get("rejected_steps", 0)})
+        rows[-1]["stable"] = stable(rows[-1])
+        rows[-1]["conserving"] = conserving(rows[-1])
         rows[-1]["holds"] = holds(rows[-1])
     return rows
 
 
+def stable(row):
+    """Exit 0: the run reached its end and its state energy stayed within the driver's bound."""
+    return row["status"] == "ok"
+
+
+def conserving(row):
+    return runs.finished(row) and abs(row["drift_state"]) <= CONSERVE_DRIFT
+
+
 def holds(row):
-    return row["status"] == "ok" and row["unconverged_steps"] == 0 and abs(row["drift_state"]) <= HOLD_DRIFT
+    return stable(row) and conserving(row) and row["unconverged_steps"] == 0
 
 
 def _cut(row):
@@ -59,7 +74,8 @@ def _cell_text(row):
     if not runs.finished(row):
         start = row["t_c0_end"]
         return f"diverged\nin step {row['steps'] + 1}\nt c0 {start:.3g} \u2192 {start + row['dt_c0']:.3g}"
-    text = ("holds\n" if row["holds"] else "") + f"{row['drift_state']:+.1e}"
+    text = ("stable\n" if row["stable"] else f"{row['status']}\n") + ("conserving\n" if row["conserving"] else "") + \
+        f"{row['drift_state']:+.1e}"
     if row["unconverged_steps"]:
         text += f"\nres {row['residual_worst']:.0e}"
     if _cut(row):
@@ -92,8 +108,10 @@ def plot(rows, out, plt, nx, t_end, scene="normal-impact"):
             colour = "black"
         else:
             colour = "white" if norm(drift[i, j]) < 0.6 else "black"
-        if r["holds"]:
+        if r["stable"]:
             ax.add_patch(Rectangle((j - 0.47, i - 0.47), 0.94, 0.94, fill=False, edgecolor="white", lw=1.6))
+        if r["conserving"]:
+            ax.add_patch(Rectangle((j - 0.40, i - 0.40), 0.80, 0.80, fill=False, edgecolor="orange", lw=1.4, ls="--"))
         ax.text(j, i, _cell_text(r), ha="center", va="center", fontsize=7.5, color=colour)
     ax.set_xticks(range(len(cfls)), [f"{c:g}" for c in cfls])
     ax.set_yticks(range(len(schemes)), schemes)
@@ -101,7 +119,8 @@ def plot(rows, out, plt, nx, t_end, scene="normal-impact"):
     ax.set_title(f"Stability of the 2D {scene} (nx = {nx}, Ma {batch.MACH:g}) through t c0 = {t_end:g}\n"
                  "colour and number: state-energy drift (E(t_end) - E0) / E0; "
                  "hatched: diverged (the step that failed);\n"
-                 f"framed 'holds': exit 0, every step converged, |drift| <= {HOLD_DRIFT:g}; "
+                 "white frame 'stable': exit 0 (ended, energy within the driver's bound); "
+                 f"dashed orange 'conserving': |drift| <= {CONSERVE_DRIFT:g};\n"
                  "res: worst IMP residual of unconverged steps;\nCFL mean: where adaptive steps cut the "
                  "requested CFL", fontsize=9)
     fig.colorbar(image, ax=ax, label="|E(t_end) - E0| / E0")
@@ -115,9 +134,13 @@ def _line_summary(label, rows):
           (f", {r['unconverged_steps']} unconverged" if r["unconverged_steps"] else "") + ")"
           for r in mine if runs.finished(r)]
     held = [f"{r['cfl']:g}" for r in mine if r["holds"]]
+    steady = [f"{r['cfl']:g}" for r in mine if r["stable"]]
+    kept = [f"{r['cfl']:g}" for r in mine if r["conserving"]]
     failed = [f"{r['cfl']:g} (step {r['steps'] + 1}, from t c0 {r['t_c0_end']:.3g})" for r in mine
               if not runs.finished(r)]
-    parts = (["holds at CFL " + ", ".join(held)] if held else ["holds nowhere"]) + \
+    parts = (["stable at CFL " + ", ".join(steady)] if steady else ["stable nowhere"]) + \
+            (["conserving at CFL " + ", ".join(kept)] if kept else ["conserving nowhere"]) + \
+            (["holds at CFL " + ", ".join(held)] if held else ["holds nowhere"]) + \
             (["reaches the end at CFL " + ", ".join(ok)] if ok else []) + \
             (["diverges at CFL " + ", ".join(failed)] if failed else [])
     return f"- {label}: " + "; ".join(parts) + "."
