@@ -39,7 +39,6 @@ def matplotlib_pyplot():
 def cmd_fair(a):
     os.makedirs(a.out, exist_ok=True)
     fair.REUSE = a.reuse
-    t0 = time.monotonic()
     windows, rows = [], []
     for mach in a.machs:
         t_flow, w = fair.window(a.impsph, a.out, mach)
@@ -50,12 +49,12 @@ def cmd_fair(a):
     runs.write_csv(os.path.join(a.out, "windows.csv"), fair.WINDOW_HEADER, windows)
     rows = fair.read(os.path.join(a.out, "fair.csv"))  # what the report cites is what the table holds
     header = (f"# Where the IMP pays: Taylor-Green at equal accuracy\n\n{len(rows)} runs (and {len(windows)} window "
-              f"runs), one thread each, one at a time, on {fair.cpu_name()}; {time.monotonic() - t0:.0f} s in all. "
-              "Data: fair.csv, windows.csv (`tools/study.py fair`).")
+              f"runs), one thread each, one at a time, on {fair.cpu_name()}; {sum(r['wall_s'] for r in rows):.0f} s "
+              "of runs in all. Data: fair.csv, windows.csv (`tools/study.py fair`).")
     with open(os.path.join(a.out, "which_scheme.md"), "w") as f:
         f.write(fair.report(rows, windows, header))
     files = [os.path.join(a.out, n) for n in ("fair.csv", "windows.csv", "which_scheme.md")]
-    files.append(fair.plot(rows, a.out, matplotlib_pyplot()))
+    files += fair.plot(rows, a.out, matplotlib_pyplot())
     if a.docs:
         os.makedirs(a.docs, exist_ok=True)
         for f in files:
@@ -404,7 +403,7 @@ def main(argv=None):
     s = sub.add_parser("scaling", help="time to solution against particle count (the defaults, CFL 10)")
     s.add_argument("--out", required=True)
     s.add_argument("--sizes", type=scaling_sizes,
-                   default=scaling_sizes("2:100:3,2:178:3,2:316:3,3:22:3,3:32:3,3:46:3"),
+                   default=scaling_sizes("2:100:3,2:178:3,2:316:3,2:562:3,3:22:3,3:32:3,3:46:3,3:64:3"),
                    help="dim:nx:t_end triples (a shorter t_end is shown at that end, labelled, never scaled)")
     s.add_argument("--cfl", type=float, default=10.0)
     s.add_argument("--threads", type=int, default=2)

@@ -36,6 +36,9 @@ add_test(NAME Tools.WhichNumbers COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE
 # docs/paper_preset/README.md's numbers against the preset's runs beside it.
 add_test(NAME Tools.PaperNumbers COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_paper_numbers.py)
 
+# The README's and docs/results.md's "where the IMP pays" against docs/fair/fair.csv.
+add_test(NAME Tools.FairNumbers COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_fair_numbers.py)
+
 # The README's numbers of the main job against docs/impact.csv.
 add_test(NAME Tools.ImpactNumbers COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_impact_numbers.py)
 

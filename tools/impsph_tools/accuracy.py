@@ -296,13 +296,13 @@ def fair_candidates(rows, metric, target, floor):
     usable = [r for r in rows if all(_usable(r, m) or m == "energy_error" and runs.finished(r) for m in ERRORS)
               and not cancelled(r)]
 
+    meets = [r for r in usable if r[metric] <= target]  # equal accuracy: the runs that reach the target
+
     def fair(r):
-        if r[metric] > target:
-            return False
-        near = rivals(usable, r, "sweeps")
+        near = rivals(meets, r, "sweeps")
         return all(r[m] <= OTHER_FACTOR * min(q[m] for q in near) for m in OTHER_ERRORS[metric])
 
-    return sorted((r for r in usable if fair(r)), key=lambda r: r["sweeps"])
+    return sorted((r for r in meets if fair(r)), key=lambda r: r["sweeps"])
 
 
 def _errors_text(r):
