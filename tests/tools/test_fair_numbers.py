@@ -9,7 +9,7 @@ import unittest
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 sys.path.insert(0, os.path.join(ROOT, "tools"))
 
-from impsph_tools import fair, runs  # noqa: E402
+from impsph_tools import fair  # noqa: E402
 
 
 def ratios(rows, mach, target=0.01):

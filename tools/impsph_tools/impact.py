@@ -27,11 +27,12 @@ PRESETS = {"aquagpusph": dict(nx=400, hdx=4.0, mach=0.01, alpha_ratio=0.999, pan
 PANELS = ("converged", "paper", "preconditioned")
 
 
-def schedule_text(alpha, alpha_ratio):
+def schedule_text(alpha, alpha_ratio, iters=1600):
+    """The relaxation schedule in words; alpha at the last of iters iterations when it moves."""
     if alpha_ratio == 1:
         return f"alpha {alpha:g} held"
-    end = 1 - (1 - alpha) * alpha_ratio ** 1599
-    return f"alpha from {alpha:g}, 1 - alpha x {alpha_ratio:g} an iteration (to {end:.4g} at 1600)"
+    end = 1 - (1 - alpha) * alpha_ratio ** (iters - 1)
+    return f"alpha from {alpha:g}, 1 - alpha x {alpha_ratio:g} an iteration (to {end:.4g} at {iters})"
 
 
 def panel_settings(panel, cfl, tol, iters, alpha, alpha_ratio=1.0):
@@ -47,7 +48,7 @@ def panel_settings(panel, cfl, tol, iters, alpha, alpha_ratio=1.0):
     relax = ["--relax", "fixed"] if alpha_ratio == 1 else ["--relax", "geometric", "--alpha-ratio", alpha_ratio]
     return (["--dt-control", "fixed", "--solver", "relax", *relax, "--alpha", alpha, "--max-iters", iters,
              "--positions", "start", "--allow-unconverged"],
-            f"paper's set-up: CFL {cfl:g} fixed, {iters} relaxed iterations ({schedule_text(alpha, alpha_ratio)}), "
+            f"paper's set-up: CFL {cfl:g} fixed, {iters} relaxed iterations ({schedule_text(alpha, alpha_ratio, iters)}), "
             "positions at the step start")
 
 
