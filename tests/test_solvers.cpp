@@ -1,6 +1,7 @@
 // The fixed-point solvers on their own, on small linear maps z -> A z + b held in a plain field
 // store: no particles, no SPH. This is the interface a new solver is written against.
 #include <cmath>
+#include <functional>
 #include <random>
 #include <vector>
 
@@ -158,56 +159,46 @@ TEST(Anderson, ReproducesGmresOnASkewSymmetricMap) {
   EXPECT_EQ(anderson->counts().dropped, 0);
 }
 
-// Relaxation with factor f is the stationary iteration z <- f z + (1 - f)(A z + b): after k
-// updates the error is ((f I + (1 - f) A)^k)(z_0 - z*), exactly (up to rounding).
-TEST(Relaxation, IsTheStationaryIteration) {
+// Relaxation with factor f_k at update k is the stationary iteration z <- f z + (1 - f)(A z + b): after
+// k updates the error is (f_k I + (1 - f_k) A) ... (f_1 I + (1 - f_1) A)(z_0 - z*), exactly (up to
+// rounding). Checks every iterate against that product; returns the solver's reported last factor.
+double expect_relaxation_schedule(const SolverSettings& s, const std::function<double(int)>& factor) {
   const int components = 3, n = 5, iters = 8;
   const LinearMap g = skew_map(components * n, 0.2, 0.6, 9u);
   const int size = components * n;
   const Eigen::MatrixXd I = Eigen::MatrixXd::Identity(size, size);
   const Eigen::VectorXd zstar = (I - g.A).lu().solve(g.b);
   const Eigen::VectorXd z0 = Eigen::VectorXd::Constant(size, 0.3);
-  SolverSettings s;
-  s.solver = "relax";
-  s.alpha = 0.4;
   PlainStore store(n);
   auto relax = make_solver<double>(s, store, components);
   const auto zs = iterate(*relax, store, components, g, z0, iters);
-  const Eigen::MatrixXd T = s.alpha * I + (1 - s.alpha) * g.A;
   Eigen::VectorXd e = z0 - zstar;
   for (int k = 1; k <= iters; ++k) {
-    e = T * e;
+    const double f = factor(k);
+    e = (f * I + (1 - f) * g.A) * e;
     EXPECT_LT((zs[std::size_t(k)] - zstar - e).norm(), 1e-13) << k;
   }
-  EXPECT_DOUBLE_EQ(relax->relax_factor(), 0.4);
+  EXPECT_DOUBLE_EQ(relax->relax_factor(), factor(iters));
+  return relax->relax_factor();
 }
 
-// The geometric schedule is the same iteration with f_k = 1 - (1 - f_0) ratio^k at update k:
-// the error is the product of (f_k I + (1 - f_k) A), and the factor reported is the last one.
+TEST(Relaxation, IsTheStationaryIteration) {
+  SolverSettings s;
+  s.solver = "relax";
+  s.alpha = 0.4;
+  EXPECT_DOUBLE_EQ(expect_relaxation_schedule(s, [](int) { return 0.4; }), 0.4);
+}
+
+// The geometric schedule: f_k = 1 - (1 - f_0) ratio^(k - 1) at update k.
 TEST(Relaxation, GeometricScheduleShrinksOneMinusAlphaEachIteration) {
-  const int components = 3, n = 5, iters = 8;
-  const LinearMap g = skew_map(components * n, 0.2, 0.6, 9u);
-  const int size = components * n;
-  const Eigen::MatrixXd I = Eigen::MatrixXd::Identity(size, size);
-  const Eigen::VectorXd zstar = (I - g.A).lu().solve(g.b);
-  const Eigen::VectorXd z0 = Eigen::VectorXd::Constant(size, 0.3);
   SolverSettings s;
   s.solver = "relax";
   s.relax = Relaxation::geometric;
   s.alpha = 0.4;
   s.alpha_ratio = 0.5;
-  PlainStore store(n);
-  auto relax = make_solver<double>(s, store, components);
-  const auto zs = iterate(*relax, store, components, g, z0, iters);
-  Eigen::VectorXd e = z0 - zstar;
-  double f = s.alpha;
-  for (int k = 1; k <= iters; ++k) {
-    e = (f * I + (1 - f) * g.A) * e;
-    EXPECT_LT((zs[std::size_t(k)] - zstar - e).norm(), 1e-13) << k;
-    if (k < iters) f = 1 - s.alpha_ratio * (1 - f);
-  }
-  EXPECT_DOUBLE_EQ(relax->relax_factor(), f);
-  EXPECT_GT(f, 0.99);  // 1 - 0.6 / 2^7: the schedule did move
+  const double last = expect_relaxation_schedule(
+      s, [&](int k) { return 1 - (1 - s.alpha) * std::pow(s.alpha_ratio, k - 1); });
+  EXPECT_GT(last, 0.99);  // 1 - 0.6 / 2^7: the schedule did move
 }
 
 // Newton on the 20-unknown affine map from zero: the iterates' errors against its fixed point.

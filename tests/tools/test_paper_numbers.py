@@ -2,19 +2,16 @@
 (impact.csv, fig1_lag.csv and each run's summary.json), to the digits it prints."""
 import csv
 import json
-import math
 import os
 import re
+import sys
 import unittest
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 DOCS = os.path.join(ROOT, "docs", "paper_preset")
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-
-def printed(text, value):
-    """Whether value, rounded to the significant digits of text, is text."""
-    digits = len(re.sub(r"^[-+]?0*\.?0*", "", text.split("e")[0].replace(".", ""))) or 1
-    return math.isclose(float(f"{value:.{digits - 1}e}"), float(text), rel_tol=1e-12)
+from test_impact_numbers import printed  # noqa: E402  (the README's rounding rule, one place)
 
 
 class PaperNumbers(unittest.TestCase):

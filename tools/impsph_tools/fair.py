@@ -19,7 +19,6 @@ reach T at about its cost (wall time at most twice its own, and the next dearer 
 accuracy.rivals). Every run is one
 thread, one run at a time (a quiet core), to its end: no scaled points.
 """
-import json
 import math
 import os
 import platform
@@ -67,10 +66,9 @@ REUSE = False  # study.py fair --reuse: read a run that has its summary.json ins
 
 def _run(binary, out, name, args, log):
     d = os.path.join(out, "runs", name)
-    path = os.path.join(d, "summary.json")
-    if REUSE and os.path.exists(path):
-        with open(path) as f:
-            return d, json.load(f)
+    summary = runs.read_summary(d) if REUSE else None
+    if summary is not None:
+        return d, summary
     code, summary = runs.run(binary, d, [*args, "--threads", 1], scene=SCENE)
     log(f"{name}: {summary['status'] if summary else code}, {summary['wall_s'] if summary else 0:.1f} s")
     return d, summary
@@ -219,12 +217,10 @@ def report(rows, windows, header):
              "that meets it.", "",
              "| Ma | nx | CFL | tol | status | wall s | velocity error | state energy |", "|---|---|---|---|---|---|---|---|"]
     for mach in machs:
+        schur = [r for r in rows if r["mach"] == mach and r["line"] == "imp schur (positions mid)"]
+        largest = max((r["cfl"] for r in schur), default=None)
         for nx in nxs:
-            sweep = sorted((r for r in rows if r["mach"] == mach and r["nx"] == nx and
-                            r["line"] == "imp schur (positions mid)" and
-                            r["cfl"] == max(q["cfl"] for q in rows if q["mach"] == mach and
-                                            q["line"] == "imp schur (positions mid)")),
-                           key=lambda r: -r["tol"])
+            sweep = sorted((r for r in schur if r["nx"] == nx and r["cfl"] == largest), key=lambda r: -r["tol"])
             text += [f"| {mach:g} | {nx} | {r['cfl']:g} | {r['tol']:g} | {r['status']} | {r['wall_s']:.3g} | "
                      f"{r['velocity_error']:.4g} | {r['energy_error']:.2g} |" for r in sweep]
     text += ["", f"## At every nx (target {EVERY_NX_TARGET:g}, whatever the floor)", "",
@@ -267,12 +263,7 @@ def _plot_error(rows, out, plt, error):
                 marked = [p for p in pts if p[2]]
                 if marked:
                     ax.loglog([p[0] for p in marked], [p[1] for p in marked], "x", color="black", ms=7)
-                front, best = [], math.inf
-                for w, u, _ in pts:
-                    if u < best:
-                        front.append((w, u))
-                        best = u
-                ax.loglog(*zip(*front), "-", color=colour, lw=1)
+                ax.loglog(*zip(*accuracy.pareto_front([(w, u) for w, u, _ in pts])), "-", color=colour, lw=1)
             if error == "velocity_error" and here and math.isfinite(here[0]["floor"]):
                 ax.axhline(here[0]["floor"], color="0.4", ls=":", lw=1, label=f"floor (rk4, CFL {FLOOR_CFL:g})")
             t_flow = here[0]["t_flow"] if here else math.nan

@@ -6,7 +6,6 @@ starts at 0.99 and is held (alpha ratio 1) or raised geometrically (1 - alpha sh
 iteration). "preconditioned": the paper's set-up converged (fixed step, positions held, Newton-Krylov
 with the acoustic Schur preconditioner, every step to the tolerance)."""
 import concurrent.futures
-import json
 import math
 import os
 import statistics
@@ -76,11 +75,9 @@ def run_impact(binary, out, nx, cfl, iters, alpha, mach, hdx, tol=1e-8, panels=(
 
 def _read_run(d):
     """(exit code, summary) of a finished run in d, or None."""
-    path = os.path.join(d, "summary.json")
-    if not os.path.exists(path):
+    summary = runs.read_summary(d)
+    if summary is None:
         return None
-    with open(path) as f:
-        summary = json.load(f)
     return {"ok": 0, "suspect": 4}.get(summary.get("status"), 3), summary
 
 

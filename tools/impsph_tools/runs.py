@@ -44,12 +44,16 @@ def run(binary, out, args, quiet=True, check=True, scene=SCENE):
         sys.stderr.write(proc.stderr)
         if check:
             raise RuntimeError(f"impsph failed ({proc.returncode}): {' '.join(cmd)}")
-    summary_path = os.path.join(out, "summary.json")
-    summary = None
-    if os.path.exists(summary_path):
-        with open(summary_path) as f:
-            summary = json.load(f)
-    return proc.returncode, summary
+    return proc.returncode, read_summary(out)
+
+
+def read_summary(directory):
+    """A run directory's summary.json as a dict, or None when there is none."""
+    path = os.path.join(directory, "summary.json")
+    if not os.path.exists(path):
+        return None
+    with open(path) as f:
+        return json.load(f)
 
 
 def read_csv(path):

@@ -21,7 +21,6 @@ CSV_HEADER = ["scheme", "cfl", "status", "t_c0_end", "drift_state", "max_state_v
               "solver", "positions", "alpha", "max_iters", "unconverged_steps", "residual_worst", "dt_c0",
               "dt_control", "cfl_mean", "rejected_steps", "holds", "stable", "conserving"]
 CONSERVE_DRIFT = 1e-6  # |E(t_end) - E0| / E0 of a cell that conserves
-HOLD_DRIFT = CONSERVE_DRIFT  # a cell that holds conserves
 DRIFT_FLOOR = 1e-12  # colour-scale floor: drifts below it show as it
 
 
