@@ -64,6 +64,13 @@ def cmd_fair(a):
     return 0
 
 
+def alpha_ratio(text):
+    value = float(text)
+    if not 0 < value <= 1:  # the driver's own bound for --alpha-ratio
+        raise argparse.ArgumentTypeError(f"must be in (0, 1] (got {text})")
+    return value
+
+
 def panel_list(text):
     panels = tuple(text.split(","))
     unknown = [p for p in panels if p not in impact.PANELS]
@@ -78,7 +85,7 @@ def cmd_impact(a):
     nx = a.nx or preset.get("nx") or (200 if a.full else 100)
     hdx = a.hdx or preset.get("hdx", 2.0)
     mach = a.mach or preset.get("mach", 0.1)
-    alpha_ratio = a.alpha_ratio or preset.get("alpha_ratio", 1.0)
+    alpha_ratio = a.alpha_ratio if a.alpha_ratio is not None else preset.get("alpha_ratio", 1.0)
     panels = a.panels or preset.get("panels", ("converged", "paper"))
     t0 = time.monotonic()
     results = impact.run_impact(a.impsph, a.out, nx=nx, cfl=a.cfl, iters=a.iters, alpha=a.alpha, mach=mach,
@@ -344,7 +351,7 @@ def main(argv=None):
     s.add_argument("--tol", type=float, default=1e-8, help="converged panel: the fixed-point tolerance")
     s.add_argument("--iters", type=int, default=1600, help="paper panel: relaxed iterations per step")
     s.add_argument("--alpha", type=float, default=0.99, help="paper panel: relaxation factor (its start)")
-    s.add_argument("--alpha-ratio", type=float, default=0,
+    s.add_argument("--alpha-ratio", type=alpha_ratio, default=None,
                    help="paper panel: 1 - alpha shrinks by this factor each iteration (default 1: held, or the preset's)")
     s.add_argument("--panels", type=panel_list,
                    help=f"comma-separated, of {','.join(impact.PANELS)} (default converged,paper, or the preset's)")

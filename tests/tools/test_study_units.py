@@ -84,6 +84,30 @@ class PaperSchedule(unittest.TestCase):
         self.assertNotIn("--alpha-ratio", args)
 
 
+class BadStudyInput(unittest.TestCase):
+    """study.py refuses what the driver would refuse before any run starts: exit 2 and the reason."""
+
+    def study(self, *args):
+        import subprocess
+        tool = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "tools", "study.py")
+        return subprocess.run([sys.executable, tool, *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                              text=True)
+
+    def test_alpha_ratio_outside_its_range(self):
+        with tempfile.TemporaryDirectory() as out:
+            for bad in ("-1", "0", "1.5"):
+                proc = self.study("impact", "--out", out, "--alpha-ratio", bad)
+                self.assertEqual(proc.returncode, 2, bad)
+                self.assertIn("--alpha-ratio: must be in (0, 1]", proc.stderr)
+                self.assertFalse(os.path.exists(os.path.join(out, "paper")))  # nothing ran
+
+    def test_unknown_panel(self):
+        with tempfile.TemporaryDirectory() as out:
+            proc = self.study("impact", "--out", out, "--panels", "converged,nope")
+            self.assertEqual(proc.returncode, 2)
+            self.assertIn("unknown panel nope", proc.stderr)
+
+
 class Planning(unittest.TestCase):
     def test_stability_plan_covers_every_line_and_cfl(self):
         lines = batch.study_lines(["rk4", "imp-geometric"], anderson=True, start_positions=True, adaptive=True)
