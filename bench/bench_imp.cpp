@@ -17,9 +17,12 @@ namespace {
 
 // Exactly k iterations per step (fixed_iterations_config), relaxed or with Anderson.
 template <class Real>
-void imp_iterations(benchmark::State& state, int nx, int k, int threads, const std::string& solver = "relax") {
+void imp_iterations(benchmark::State& state, int nx, int k, int threads, const std::string& solver = "relax",
+                    ListReach lists = ListReach::tight) {
   set_threads(threads);
-  ImpactRun<Real> run(fixed_iterations_config(nx, k, solver));
+  RunConfig cfg = fixed_iterations_config(nx, k, solver);
+  cfg.neighbours.lists = lists;
+  ImpactRun<Real> run(cfg);
   long iters = 0, sweeps = 0;
   run_steps(state, run, iters, sweeps);
   using benchmark::Counter;
@@ -64,6 +67,11 @@ void register_imp_benchmarks() {
       add("ImpIterations/real:double" + tail, [=](benchmark::State& s) { imp_iterations<double>(s, nx, k, threads); });
     }
   }
+  // With the lists of the whole skin (--lists full), as before the lists followed the motion.
+  for (int threads : {1, 2})
+    add("ImpIterations/real:float/dim:2/nx:316/n:100000/k:" + std::to_string(k) + "/lists:full/omp:" +
+            std::to_string(threads),
+        [=](benchmark::State& s) { imp_iterations<float>(s, 316, k, threads, "relax", ListReach::full); });
   // Anderson at N = 1e5 (its overhead per iteration over the relaxed rows above), and at 1e4 for
   // the instruction-count gate (callgrind makes an N = 1e5 step take minutes).
   for (int nx : {100, 316}) {

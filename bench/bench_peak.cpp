@@ -1,8 +1,10 @@
 // PeakFma: the machine's fused multiply-add peak on the arch the sweeps dispatch to (simd_arch()),
-// so that tools/bench.py targets can state each sweep's useful GFLOP/s as a fraction of it.
+// so that tools/bench.py targets can state each sweep's useful GFLOP/s as a fraction of it; Triad:
+// its memory bandwidth, for the sparse products.
 #include <omp.h>
 
 #include <string>
+#include <vector>
 
 #include "common.hpp"
 #include "impsph/operators.hpp"
@@ -37,6 +39,32 @@ void peak(benchmark::State& state, int threads) {
   state.SetItemsProcessed(state.iterations() * std::int64_t(flops));
 }
 
+// STREAM's triad a = b + s c on arrays far larger than the caches: the memory bandwidth that
+// tools/bench.py targets states the preconditioner's sparse products against. Bytes as STREAM
+// counts them (24 a element: b and c read, a written).
+void triad(benchmark::State& state, int threads) {
+  set_threads(threads);
+  const long n = 1L << 24;  // 3 x 128 MiB
+  const std::size_t len = std::size_t(n);
+  std::vector<double> va(len), vb(len), vc(len);
+  double *pa = va.data(), *pb = vb.data(), *pc = vc.data();
+#pragma omp parallel for schedule(static)  // first touch by the threads that stream them
+  for (long i = 0; i < n; ++i) {
+    pa[i] = 0;
+    pb[i] = 1;
+    pc[i] = 2;
+  }
+  const double s = 3;
+  for (auto _ : state) {
+#pragma omp parallel for schedule(static)
+    for (long i = 0; i < n; ++i) pa[i] = pb[i] + s * pc[i];
+    benchmark::ClobberMemory();
+  }
+  state.counters["bytes_per_second"] =
+      benchmark::Counter(24.0 * double(n), benchmark::Counter::kIsIterationInvariantRate);
+  state.SetBytesProcessed(state.iterations() * std::int64_t(24) * n);
+}
+
 }  // namespace
 
 void register_peak_benchmarks() {
@@ -44,6 +72,7 @@ void register_peak_benchmarks() {
     const std::string tail = "/omp:" + std::to_string(threads);
     add("PeakFma/real:float" + tail, [=](benchmark::State& s) { peak<float>(s, threads); });
     add("PeakFma/real:double" + tail, [=](benchmark::State& s) { peak<double>(s, threads); });
+    add("Triad/real:double" + tail, [=](benchmark::State& s) { triad(s, threads); });
   }
 }
 

@@ -79,6 +79,7 @@ void schur_setup(benchmark::State& state, int nx, int threads) {
   set_threads(threads);
   SchurCase& c = schur_case(nx);
   NeighbourPairs<2> pairs;
+  const double assembly0 = c.pc.assembly_seconds();
   InstructionRegion region;
   for (auto _ : state) {
     state.PauseTiming();  // the driver hands its refilled pair list over; here it is copied
@@ -88,6 +89,9 @@ void schur_setup(benchmark::State& state, int nx, int threads) {
   }
   state.counters["particles"] = double(c.P.n_owned());
   state.counters["coarse_size"] = double(c.pc.coarse_size());
+  // Of a set-up, the assembly of G (kernel factors and entries) alone.
+  state.counters["assembly_ms"] =
+      state.iterations() ? 1e3 * (c.pc.assembly_seconds() - assembly0) / double(state.iterations()) : 0.0;
 }
 
 void schur_product(benchmark::State& state, int nx, int threads) {
@@ -101,6 +105,12 @@ void schur_product(benchmark::State& state, int nx, int threads) {
     benchmark::ClobberMemory();
   }
   state.counters["particles"] = double(c.P.n_owned());
+  // The bytes a product must move at least: G's entries (2 doubles) and column indices (4 bytes)
+  // twice (the product with G, then with its transpose read from the same rows), each row's start
+  // and diagonal twice, and the vectors (x, 1/rho, w written; x, the diagonal, V, w, y).
+  const double n = double(c.P.n_owned()), nnz = double(c.pairs.j.size());
+  state.counters["bytes_per_second"] = benchmark::Counter(2 * (nnz * 20 + n * 24) + n * 80,
+                                                          benchmark::Counter::kIsIterationInvariantRate);
 }
 
 void schur_apply(benchmark::State& state, int nx, int threads) {

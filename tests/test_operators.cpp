@@ -432,6 +432,77 @@ TYPED_TEST(OperatorTest, MovedPositionsWithinAndBeyondTheSkin) {
   EXPECT_NO_THROW(grad_div(SimdPath{}, cl, W, P.view(), out.view(), InputCheck::structure));
 }
 
+// Lists of a smaller reach (CellList::set_list_skin) hold every pair while the particles stay
+// within list_skin/2 of their sorted positions, hold fewer candidates, and give the same sums bit
+// for bit as the lists of the whole skin, on every arch and on the scalar path: a dropped
+// candidate would have added an exact zero, and the kept ones keep their order (and, in the
+// windows of the pair list, their lanes). A particle beyond list_skin/2 but within skin/2 is
+// refused by the checked mode until the lists are widened.
+TYPED_TEST(OperatorTest, TightListsKeepTheSumsBitForBit) {
+  using Real = typename TypeParam::Real;
+  constexpr int Dim = TypeParam::dim;
+  const int n = Dim == 2 ? 20 : 8;
+  auto P = make_particles<Real, Dim>(n, 1.0 / n, 0.4, 12u);
+  const double h = 2.0 / n;
+  const WendlandC2<Real, Dim> W{Real(h)};
+  const Real skin = Real(0.25 * h), tight = skin / Real(8);
+  auto cl = sorted_cells(P, W.support, 1, skin);
+  std::mt19937 gen(7);
+  std::uniform_real_distribution<double> uni(-1.0, 1.0);
+  for (std::size_t i = 0; i < P.n_total(); ++i)
+    for (int d = 0; d < Dim; ++d) P.x[d][i] = Real(double(P.x[d][i]) + 0.49 * double(tight) / std::sqrt(double(Dim)) * uni(gen));
+  std::array<const Real*, Dim> x;
+  for (int d = 0; d < Dim; ++d) x[d] = P.x[d].data();
+  // Candidates the SIMD sweeps evaluate: the cluster list's (2D), the pair list's unmasked lanes.
+  const auto candidates = [&]() {
+    const std::size_t w = simd_width<Real>();
+    std::size_t lanes = cl.cluster_list(w).j.size();
+    for (const PairItem& it : cl.pair_list(w).items) lanes += std::size_t(it.hi - it.lo);
+    return lanes;
+  };
+  const auto expect_same_bits = [&](const RateArrays<Real, Dim>& a, const RateArrays<Real, Dim>& b, const std::string& what) {
+    for (std::size_t i = 0; i < P.n_owned(); ++i) {
+      for (int d = 0; d < Dim; ++d) ASSERT_EQ(a.grad[d][i], b.grad[d][i]) << what << ", particle " << i;
+      ASSERT_EQ(a.div[i], b.div[i]) << what << ", particle " << i;
+    }
+  };
+  const std::size_t full_candidates = candidates();
+  std::vector<std::string> paths = available_simd_archs();
+  for (const auto& arch : paths) {
+    set_simd_arch(arch);
+    cl.set_list_skin(skin);
+    const auto full = fused(SimdPath{}, cl, W, P);
+    cl.set_list_skin(tight);
+    ASSERT_TRUE(cl.lists_valid(x));
+    expect_same_bits(fused(SimdPath{}, cl, W, P), full, arch);
+  }
+  set_simd_arch("best");
+  cl.set_list_skin(skin);
+  const auto scalar_full = fused(ScalarPath{}, cl, W, P);
+  cl.set_list_skin(tight);
+  expect_same_bits(fused(ScalarPath{}, cl, W, P), scalar_full, "scalar");
+  EXPECT_LT(candidates(), full_candidates);
+  check_against_brute_force_on(SimdPath{}, cl, W, P, h, "tight lists");
+  check_against_brute_force_on(ScalarPath{}, cl, W, P, h, "tight lists, scalar");
+
+  P.x[Dim - 1][7] = Real(double(P.x[Dim - 1][7]) + 0.8 * double(tight));
+  EXPECT_TRUE(cl.still_valid(x));
+  EXPECT_FALSE(cl.lists_valid(x));
+  RateArrays<Real, Dim> out(P.n_owned());
+  try {
+    grad_div(SimdPath{}, cl, W, P.view(), out.view());
+    ADD_FAILURE() << "a particle beyond list_skin/2 was accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("particle 7 moved more than list_skin/2"), std::string::npos) << e.what();
+  }
+  cl.set_list_skin(skin);
+  EXPECT_TRUE(cl.lists_valid(x));
+  check_against_brute_force_on(SimdPath{}, cl, W, P, h, "widened lists");
+  for (Real bad : {Real(-1e-3) * skin, Real(1.01) * skin, std::numeric_limits<Real>::quiet_NaN()})
+    EXPECT_THROW(cl.set_list_skin(bad), std::invalid_argument) << bad;
+  EXPECT_EQ(cl.list_skin(), skin);
+}
+
 // A kernel whose factor is a polynomial in r^2 with dyadic coefficients, on dyadic data, keeps
 // every product and sum exact in double: skew-adjointness then holds bit for bit, through the
 // same neighbour loop (header-only path, custom kernel evaluator).

@@ -475,6 +475,54 @@ TEST(Neighbourhood, StepHistoryFollowsOnlyTheSortsWithinAStep) {
   EXPECT_GT(moved, n / 2);
 }
 
+// The lists' reach follows the motion between sorts (particles/neighbourhood.hpp, "Lists"): the
+// whole skin at a run's first sort, four times the last interval's largest displacement at a
+// step's first sort, widened to the whole skin (without a sort) when a particle outruns it;
+// --lists full keeps the whole skin.
+TEST(Neighbourhood, ListsReachAsFarAsTheLastIntervalsMotion) {
+  const int nx = 30;
+  const std::size_t n = std::size_t(nx * nx);
+  const double dx = 1.0 / nx, h = 2 * dx, skin = 0.25 * h;
+  for (const auto reach : {impsph::ListReach::tight, impsph::ListReach::full}) {
+    impsph::Particles<double, 2> P(n);
+    auto x = P[P.x()];
+    for (std::size_t i = 0; i < n; ++i) {
+      x[0][i] = (double(i % std::size_t(nx)) + 0.5) * dx;
+      x[1][i] = (double(i / std::size_t(nx)) + 0.5) * dx;
+    }
+    const auto move = [&](double by) {
+      x = P[P.x()];
+      for (std::size_t i = 0; i < n; ++i) x[0][i] += by;
+    };
+    impsph::NeighbourSettings s;
+    s.lists = reach;
+    impsph::Neighbourhood<double, 2> nb(2 * h, h, s);
+    const bool tight = reach == impsph::ListReach::tight;
+    nb.start_step();
+    ASSERT_TRUE(nb.prepare(P, P.x()));
+    EXPECT_EQ(nb.list_skin(), skin);  // nothing seen yet
+    move(0.01 * h);
+    EXPECT_FALSE(nb.prepare(P, P.x()));
+    nb.start_step();
+    ASSERT_TRUE(nb.prepare(P, P.x()));
+    EXPECT_NEAR(nb.list_skin(), tight ? 0.04 * h : skin, 1e-12);
+    move(0.015 * h);  // within list_skin/2 = 0.02 h
+    EXPECT_FALSE(nb.prepare(P, P.x()));
+    EXPECT_EQ(nb.list_widenings(), 0);
+    move(0.01 * h);  // 0.025 h from the sort: beyond it, within skin/2
+    EXPECT_FALSE(nb.prepare(P, P.x()));
+    EXPECT_EQ(nb.list_widenings(), tight ? 1 : 0);
+    EXPECT_EQ(nb.list_skin(), skin);
+    EXPECT_EQ(nb.sorts(), 2);
+    nb.start_step();  // a quiet interval: the floor, skin/32
+    ASSERT_TRUE(nb.prepare(P, P.x()));
+    EXPECT_NEAR(nb.list_skin(), tight ? 0.1 * h : skin, 1e-12);
+    nb.start_step();
+    ASSERT_TRUE(nb.prepare(P, P.x()));
+    EXPECT_NEAR(nb.list_skin(), tight ? skin / 32 : skin, 1e-12);
+  }
+}
+
 // Particles that clump into one cell stop the sweep with std::domain_error (the run loop's
 // divergence), naming the cell; a lattice compressed by a few per cent does not.
 TEST(Neighbourhood, ClumpedParticlesAreStopped) {

@@ -620,6 +620,22 @@ TEST(OutputCost, FlushingEveryStepWritesTheSameTables) {
   fs::remove_all(b);
 }
 
+// The lists' reach (--lists) changes no result: the tables of an IMP with mid-point positions
+// (iterates that move), of RK4 (stages that move) and of a 3D run are the same byte for byte.
+TEST(OutputCost, TightListsWriteTheSameTables) {
+  for (const std::string args : {"normal-impact --nx 16 --steps 8", "normal-impact --nx 16 --steps 8 --scheme rk4",
+                                 "normal-impact --dim 3 --nx 8 --steps 4 --precision float"}) {
+    const fs::path a = scratch("lists_tight"), b = scratch("lists_full");
+    const Result ra = impsph("run " + args + " --quiet --out " + a.string());
+    ASSERT_EQ(ra.code, 0) << args << "\n" << ra.output;
+    const Result rb = impsph("run " + args + " --lists full --quiet --out " + b.string());
+    ASSERT_EQ(rb.code, 0) << args << "\n" << rb.output;
+    for (const char* f : {"energy.csv", "solver.csv"}) EXPECT_EQ(slurp(a / f), slurp(b / f)) << args << ": " << f;
+    fs::remove_all(a);
+    fs::remove_all(b);
+  }
+}
+
 // An adaptive run whose step was cut cannot run past --max-steps silently: it stops there with
 // status failed and says so.
 TEST(Limits, AdaptiveRunStopsAtMaxSteps) {

@@ -31,7 +31,7 @@ long long floor_div(long long a, long long b) {
 }  // namespace
 
 template <class Real, int Dim>
-CellList<Real, Dim>::CellList(const Options& options) : opt_(options) {
+CellList<Real, Dim>::CellList(const Options& options) : opt_(options), list_skin_(options.skin) {
   if (!(opt_.radius > Real(0)) || !std::isfinite(opt_.radius))
     throw std::invalid_argument("CellList: radius must be positive and finite, got " + str(opt_.radius));
   if (!(opt_.skin >= Real(0)) || !std::isfinite(opt_.skin))
@@ -472,8 +472,8 @@ void CellList<Real, Dim>::fill_cluster_list(ClusterList<Real, Dim>& list, std::s
   list.shifts = shift_table();
   cluster_starts(list, width);
   const std::size_t nclusters = list.num_clusters(), row_len = ncell_[0];
-  // As in fill_pair_list: radius + skin, widened by a few ulps.
-  const double reach = (double(opt_.radius) + double(opt_.skin)) * (1.0 + 64.0 * std::numeric_limits<Real>::epsilon());
+  // As in fill_pair_list: radius + list_skin, widened by a few ulps.
+  const double reach = (double(opt_.radius) + double(list_skin_)) * (1.0 + 64.0 * std::numeric_limits<Real>::epsilon());
   std::vector<ClusterOutput> where(nclusters);
   const std::size_t max_threads = std::size_t(omp_get_max_threads());
   std::vector<const std::uint32_t*> js_of(max_threads, nullptr);
@@ -525,10 +525,14 @@ void CellList<Real, Dim>::fill_pair_list(PairList<Real, Dim>& list, std::size_t 
     }
     return std::uint8_t(id);
   };
-  // Trimming radius: radius + skin, widened by a few ulps so that rounding in this test and in
-  // the sweep's never drops a pair the cell ranges hold.
-  const double reach = (double(opt_.radius) + double(opt_.skin)) * (1.0 + 64.0 * std::numeric_limits<Real>::epsilon());
+  // Trimming radii: radius + skin (where the windows start) and radius + list_skin (which
+  // windows and lanes are kept), widened by a few ulps so that rounding in this test and in the
+  // sweep's never drops a pair the cell ranges hold.
+  const double widen = 1.0 + 64.0 * std::numeric_limits<Real>::epsilon();
+  const double reach = (double(opt_.radius) + double(opt_.skin)) * widen;
   const double reach2 = reach * reach;
+  const double tight = (double(opt_.radius) + double(list_skin_)) * widen;
+  const double tight2 = tight * tight;
   const std::size_t W = width, n_total = n_total_;
   std::vector<std::vector<PairItem>> per_cell(num_cells_);
   list.start.assign(n_owned_ + 1, 0);
@@ -554,27 +558,34 @@ void CellList<Real, Dim>::fill_pair_list(PairList<Real, Dim>& list, std::size_t 
           auto [jb, je] = clippers[k](i);
           std::array<double, Dim> xi;
           for (int d = 0; d < Dim; ++d) xi[d] = double(x_ref_[d][i]) - double(r.shift[d]);
-          const auto far = [&](std::size_t j) {
+          const auto far = [&](std::size_t j, double limit2) {
             double s = 0;
             for (int d = 0; d < Dim; ++d) {
               const double t = xi[d] - double(x_ref_[d][j]);
               s += t * t;
             }
-            return !(s < reach2);
+            return !(s < limit2);
           };
-          while (jb < je && far(jb)) ++jb;
-          while (je > jb && far(je - 1)) --je;
+          while (jb < je && far(jb, reach2)) ++jb;
+          while (je > jb && far(je - 1, reach2)) --je;
+          std::size_t tb = jb, te = je;
+          if (tight2 < reach2) {
+            while (tb < te && far(tb, tight2)) ++tb;
+            while (te > tb && far(te - 1, tight2)) --te;
+          }
           const std::uint8_t sid = shift_id(r);
           if (W == 1) {
-            for (std::size_t j = jb; j < je; j += 65535)
-              out.push_back(PairItem{std::uint32_t(j), std::uint16_t(std::min<std::size_t>(65535, je - j)), 0, sid});
+            for (std::size_t j = tb; j < te; j += 65535)
+              out.push_back(PairItem{std::uint32_t(j), std::uint16_t(std::min<std::size_t>(65535, te - j)), 0, sid});
             continue;
           }
           for (std::size_t j = jb; j < je; j += W) {
+            const std::size_t lo = std::max(j, tb), hi = std::min(te, j + W);
+            if (lo >= hi) continue;
             // A window must lie inside [0, n_total): the last one of the array is moved back
             // and its leading lanes (done by the window before, or outside the run) masked off.
             const std::size_t j0 = j + W <= n_total ? j : n_total - W;
-            out.push_back(PairItem{std::uint32_t(j0), std::uint16_t(std::min(je, j + W) - j0), std::uint8_t(j - j0), sid});
+            out.push_back(PairItem{std::uint32_t(j0), std::uint16_t(hi - j0), std::uint8_t(lo - j0), sid});
           }
         }
         list.start[i + 1] = out.size() - before;
@@ -593,6 +604,21 @@ void CellList<Real, Dim>::fill_pair_list(PairList<Real, Dim>& list, std::size_t 
 template <class Real, int Dim>
 bool CellList<Real, Dim>::still_valid(const std::array<const Real*, Dim>& x) const {
   return max_displacement(x) <= Real(0.5) * opt_.skin;
+}
+
+template <class Real, int Dim>
+void CellList<Real, Dim>::set_list_skin(Real s) {
+  if (!(s >= Real(0) && s <= opt_.skin))
+    throw std::invalid_argument("CellList::set_list_skin: the list skin must be in [0, skin = " + str(opt_.skin) +
+                                "], got " + str(s));
+  if (s == list_skin_) return;
+  list_skin_ = s;
+  lists_ = std::make_shared<ListCache>();  // the lists of the old reach are gone
+}
+
+template <class Real, int Dim>
+bool CellList<Real, Dim>::lists_valid(const std::array<const Real*, Dim>& x) const {
+  return max_displacement(x) <= Real(0.5) * list_skin_;
 }
 
 template <class Real, int Dim>

@@ -358,6 +358,20 @@ py::dict grad_div_buffers(PyCellList& self, const py::object& x, const py::objec
   });
 }
 
+// f(cell list, its positions x as column pointers), x checked against the list's dtype and size.
+template <class F>
+bool at_positions(PyCellList& s, const py::object& x, const char* what, F f) {
+  return s.visit([&](auto& c) {
+    using Real = real_of<decltype(c)>;
+    constexpr int Dim = dim_of<decltype(c)>;
+    const auto a = checked_array<Real>(what, "x", x, (long long)c.n_total(), Dim, false);
+    const auto cols = columns<Real, Dim>(a);
+    std::array<const Real*, Dim> cx;
+    for (int d = 0; d < Dim; ++d) cx[d] = cols[d];
+    return f(c, cx);
+  });
+}
+
 }  // namespace
 
 void bind_kernels(py::module_& m) {
@@ -389,19 +403,26 @@ Particles [0, n_owned) are owned (default all), the rest ghosts: read-only neigh
                                });
                              },
                              "permutation[new] = old index of the last sort (a copy)")
-      .def("still_valid",
-           [](PyCellList& s, const py::object& x) {
-             return s.visit([&](auto& c) {
-               using Real = real_of<decltype(c)>;
-               constexpr int Dim = dim_of<decltype(c)>;
-               const auto a = checked_array<Real>("CellList.still_valid", "x", x, (long long)c.n_total(), Dim, false);
-               const auto cols = columns<Real, Dim>(a);
-               std::array<const Real*, Dim> cx;
-               for (int d = 0; d < Dim; ++d) cx[d] = cols[d];
-               return c.still_valid(cx);
-             });
-           },
-           py::arg("x"), "True while every particle is within skin/2 of its position at the last sort")
+      .def(
+          "still_valid",
+          [](PyCellList& s, const py::object& x) {
+            return at_positions(s, x, "CellList.still_valid", [](auto& c, const auto& cx) { return c.still_valid(cx); });
+          },
+          py::arg("x"), "True while every particle is within skin/2 of its position at the last sort")
+      .def(
+          "lists_valid",
+          [](PyCellList& s, const py::object& x) {
+            return at_positions(s, x, "CellList.lists_valid", [](auto& c, const auto& cx) { return c.lists_valid(cx); });
+          },
+          py::arg("x"), "True while every particle is within list_skin/2 of its position at the last sort")
+      .def_property(
+          "list_skin", [](PyCellList& s) { return s.visit([](auto& c) { return double(c.list_skin()); }); },
+          [](PyCellList& s, double v) {
+            s.visit([&](auto& c) { c.set_list_skin(real_of<decltype(c)>(v)); });
+          },
+          R"(The candidate lists' reach beyond the radius, 0 <= list_skin <= skin (default skin): lists
+of a smaller reach skip candidates that cannot come within the radius while every particle stays
+within list_skin/2 of its sorted position (lists_valid), with the same results bit for bit.)")
       .def_property_readonly("n_owned", [](PyCellList& s) { return s.visit([](auto& c) { return c.n_owned(); }); })
       .def_property_readonly("n_total", [](PyCellList& s) { return s.visit([](auto& c) { return c.n_total(); }); })
       .def_property_readonly("num_cells", [](PyCellList& s) { return s.visit([](auto& c) { return c.num_cells(); }); })

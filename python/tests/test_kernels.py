@@ -361,6 +361,25 @@ def test_h_beyond_float_range():
         impsph.grad_div(cells, x, u, vol, p, h=1e300)
 
 
+def test_tight_lists_give_the_same_bits(sorted2d):
+    cells, x, u, vol, p, h = sorted2d
+    assert cells.list_skin == cells.skin
+    full = impsph.grad_div(cells, x, u, vol, p, h=h)
+    cells.list_skin = cells.skin / 8
+    assert cells.list_skin == pytest.approx(cells.skin / 8)
+    assert cells.lists_valid(x)
+    tight = impsph.grad_div(cells, x, u, vol, p, h=h)
+    assert np.array_equal(tight[0], full[0]) and np.array_equal(tight[1], full[1])
+    x[9] += 0.75 * cells.list_skin
+    assert cells.still_valid(x) and not cells.lists_valid(x)
+    with pytest.raises(ValueError, match=r"^grad_div: particle 9 moved more than list_skin/2 "):
+        impsph.grad_div(cells, x, u, vol, p, h=h)
+    cells.list_skin = cells.skin
+    assert cells.lists_valid(x)
+    with pytest.raises(ValueError, match=r"^CellList::set_list_skin: the list skin must be in \[0, skin"):
+        cells.list_skin = 2 * cells.skin
+
+
 def test_the_libraries_checks(sorted2d):
     cells, x, u, vol, p, h = sorted2d
     with pytest.raises(ValueError, match=r"^grad_div: kernel support .* exceeds the cell list radius"):

@@ -179,41 +179,55 @@ class RunAndPlotTest(ToolCase):
 class TargetsTest(ToolCase):
     def test_targets_report_met_and_not_met(self):
         base = "GradDiv/path:{}/real:{}/dim:2/hdx:2/n:100000/omp:{}/real_time"
+        imp = "ImpIterations/real:float/dim:2/nx:316/n:100000/k:20/{}omp:{}/real_time"
         src = self.write("t.json", doc(
-            row(base.format("simd", "float", 1), 1.0, items=1.2e9),
+            row(base.format("simd", "float", 1), 1.0, items=1.2e9, useful_gflops=30.0),
             row(base.format("scalar", "float", 1), 1.0, items=1e8),
             row(base.format("simd", "double", 1), 1.0, items=0.5e9),
             row(base.format("simd", "float", 2), 1.0, items=2.3e9),
-            row("ImpIterations/real:float/dim:2/nx:316/n:100000/k:20/omp:2/real_time", 1.0, items=250.0)))
+            row("PeakFma/real:float/omp:1/real_time", 1.0, gflops=100.0),
+            row(imp.format("", 2), 1.0, items=250.0, iteration_in_sweeps=1.4)))
         p = self.tool("targets", src)
         self.assertEqual(p.returncode, 0, p.stderr)
-        lines = p.stdout.splitlines()
-        # double / float, 2 threads / 1, SIMD / scalar, IMP iterations
-        self.assertEqual([ln.startswith("MET") for ln in lines], [False, True, True, False])
+        checked = [ln for ln in p.stdout.splitlines() if ln.startswith(("MET", "NOT MET"))]
+        # fraction of peak 0.3 (goal 0.33), double / float, 2 threads / 1, SIMD / scalar, an IMP
+        # iteration of 1.4 sweeps (goal 1.25)
+        self.assertEqual([ln.startswith("MET") for ln in checked], [False, False, True, True, False])
+        self.assertIn("0.3 (target >= 0.33)", checked[0])
+        self.assertIn("1.4 (target <= 1.25)", checked[4])
         self.assertEqual(self.tool("targets", self.write("e.json", doc(row("A", 1.0)))).returncode, 2)
-        # With a baseline run of the same session: the speed-up of the float 1-thread sweep (goal 2x in 2D).
-        old = self.write("b.json", doc(row(base.format("simd", "float", 1), 1.0, items=0.5e9)))
-        p = self.tool("targets", src, "--baseline", old)
-        self.assertEqual(p.returncode, 0, p.stderr)
-        lines = p.stdout.splitlines()
-        self.assertIn("baseline", lines[0])
-        self.assertEqual([ln.startswith("MET") for ln in lines], [True, False, True, True, False])
-        # Anderson's overhead per iteration over a relaxed one, as a fraction of a sweep of 4 ms:
-        # (60 - 40) ms / 20 iterations = 1 ms = 0.25 of it (met); 2 threads 1.5 ms = 0.375 (not met).
-        imp = "ImpIterations/real:float/dim:2/nx:316/n:100000/k:20/{}omp:{}/real_time"
+        # With a baseline run of the same session: the speed-ups, stated, not gated.
+        old = self.write("b.json", doc(row(base.format("simd", "float", 1), 1.0, items=0.5e9),
+                                       row(imp.format("", 2), 1.0, items=200.0)))
+        lines = self.tool("targets", src, "--baseline", old).stdout.splitlines()
+        self.assertIn("useful pairs/s / baseline (same session): 2.4", "\n".join(lines))
+        self.assertIn("2 threads / baseline (same session): 1.25", "\n".join(lines))
+        # Anderson's overhead per iteration over a relaxed one, as a fraction of the sweep inside
+        # the relaxed row (per_sweep_ms, else the GradDiv row: 4 ms): (60 - 40) ms / 20 iterations
+        # = 1 ms = 0.25 of 4 ms (met); 2 threads 1.5 ms = 0.375 of 4 ms (not met), 0.75 of 2 ms.
         src = self.write("a.json", doc(
             row(base.format("simd", "float", 1), 4.0, items=1.2e9),
             row(base.format("simd", "float", 2), 4.0, items=2.3e9),
             row(imp.format("", 1), 40.0, items=500.0),
             row(imp.format("solver:anderson/", 1), 60.0, items=333.0),
-            row(imp.format("", 2), 40.0, items=500.0),
+            row(imp.format("", 2), 40.0, items=500.0, per_sweep_ms=2.0),
             row(imp.format("solver:anderson/", 2), 70.0, items=285.0)))
-        old = self.write("ab.json", doc(row(imp.format("", 2), 100.0, items=200.0)))
-        lines = self.tool("targets", src, "--baseline", old).stdout.splitlines()
-        anderson = [ln for ln in lines if "Anderson" in ln]
+        anderson = [ln for ln in self.tool("targets", src).stdout.splitlines() if "Anderson" in ln]
         self.assertEqual([ln.startswith("MET") for ln in anderson], [True, False])
-        self.assertIn("0.375 (target <= 0.25)", anderson[1])
-        self.assertTrue([ln for ln in lines if "IMP iterations/s" in ln and "baseline" in ln][0].startswith("MET"))
+        self.assertIn("0.75 (target <= 0.25)", anderson[1])
+
+    def test_preconditioner_targets(self):
+        tail = "/real:double/dim:2/hdx:2/n:100000/omp:1/real_time"
+        src = self.write("s.json", doc(
+            row("GradDiv/path:simd" + tail, 4.0, items=1e9),
+            row("SchurSetup" + tail, 400.0, assembly_ms=8.0),
+            row("SchurProduct" + tail, 8.0, bytes_per_second=20e9),
+            row("Triad/real:double/omp:1/real_time", 10.0, bytes_per_second=30e9)))
+        checked = [ln for ln in self.tool("targets", src).stdout.splitlines() if ln.startswith(("MET", "NOT MET"))]
+        # the assembly: 8 ms = 2 sweeps (goal 1.5); the product 0.667 of the triad (goal 0.7)
+        self.assertEqual(len(checked), 2)
+        self.assertTrue(checked[0].startswith("NOT MET") and "assembly of G" in checked[0] and ": 2 (" in checked[0])
+        self.assertTrue(checked[1].startswith("NOT MET") and "0.6667 (target >= 0.7)" in checked[1])
 
 
 class HelpersTest(unittest.TestCase):

@@ -645,10 +645,10 @@ def _lookup(rows, family, **fields):
 
 
 def targets(doc, base_doc=None):
-    """[(description, value, goal, met)] for the performance targets that the file has results
-    for; value None where a needed row is missing. Fractions of peak use the PeakFma row of the
-    same file (same precision and thread count); with base_doc (a run of the baseline build in
-    the same session), the sweeps' speed-ups over it."""
+    """[(description, value, goal, met)] for the performance targets (bench/README.md, "Targets
+    and the current numbers") that the file has results for. Fractions of peak use the PeakFma row
+    of the same file (same precision and thread count), bandwidths its Triad row; with base_doc (a
+    run of the baseline build in the same session), the speed-ups over it."""
     rows = representative_rows(doc)
     base = representative_rows(base_doc) if base_doc else {}
     ips = lambda r: metric_value(r, "items_per_second") if r else None  # noqa: E731
@@ -663,9 +663,9 @@ def targets(doc, base_doc=None):
     def info(text, value):
         out.append((text, value, None, True))
 
-    configs = ((2, 2, 2.0), (3, 1.3, 3.0))  # dim, h/dx, speed-up goal over the baseline (float)
+    configs = ((2, 2, 0.33), (3, 1.3, 0.25))  # dim, h/dx, fraction of the FMA peak (float, 1 thread)
     n = 100000
-    for dim, hdx, goal in configs:
+    for dim, hdx, peak_goal in configs:
         sweep = dict(family="GradDiv", dim=dim, hdx=hdx, path="simd", n=n)
         f1 = ips(_lookup(rows, **sweep, real="float", omp=1))
         if f1 is None:
@@ -676,11 +676,14 @@ def targets(doc, base_doc=None):
                 p = _lookup(rows, "PeakFma", real=real, omp=omp)
                 ug, pg = (metric_value(r, "useful_gflops") if r else None), (metric_value(p, "gflops") if p else None)
                 if ug and pg:
-                    info(f"{dim}D h/dx={hdx} {real} {omp} thr: useful GFLOP/s {ug:.1f} / peak FMA {pg:.1f} = fraction of peak", ug / pg)
+                    text = f"{dim}D h/dx={hdx} {real} {omp} thr: useful GFLOP/s {ug:.1f} / peak FMA {pg:.1f} = fraction of peak"
+                    if real == "float" and omp == 1:
+                        check(text, ug / pg, peak_goal)
+                    else:
+                        info(text, ug / pg)
                 b = ips(_lookup(base, **sweep, real=real, omp=omp))
                 if b and r:
-                    g = goal if real == "float" and omp == 1 else 1.0
-                    check(f"{dim}D h/dx={hdx} {real} {omp} thr: useful pairs/s / baseline (same session)", ips(r) / b, g)
+                    info(f"{dim}D h/dx={hdx} {real} {omp} thr: useful pairs/s / baseline (same session)", ips(r) / b)
         d1 = ips(_lookup(rows, **sweep, real="double", omp=1))
         f2 = ips(_lookup(rows, **sweep, real="float", omp=2))
         if d1:
@@ -690,25 +693,39 @@ def targets(doc, base_doc=None):
         s1 = ips(_lookup(rows, "GradDiv", dim=dim, hdx=hdx, path="scalar", real="float", n=n, omp=1))
         if s1 and dim == 2:
             check(f"{dim}D h/dx={hdx}: SIMD / scalar path, float, 1 thread", f1 / s1, 8.0)
-    imp = ips(_lookup(rows, "ImpIterations", real="float", nx=316, omp=2, solver=None))
-    if imp is not None:
-        check("IMP iterations/s, 2D N=1e5 float, 2 threads", imp, 300.0)
-        b = ips(_lookup(base, "ImpIterations", real="float", nx=316, omp=2, solver=None))
-        if b:
-            check("IMP iterations/s, 2D N=1e5 float, 2 threads / baseline (same session)", imp / b, 2.0)
-    # Anderson's cost per iteration over a relaxed one, as a fraction of a sweep (the GradDiv row
-    # of the same size, precision and threads).
+    # An IMP iteration in bare sweeps of the same particles (the iteration_in_sweeps counter).
+    for omp in (2, 1):
+        r = _lookup(rows, "ImpIterations", real="float", nx=316, omp=omp, solver=None, lists=None)
+        if r is None:
+            continue
+        if omp == 2:
+            info("IMP iterations/s, 2D N=1e5 float, 2 threads", ips(r))
+            b = ips(_lookup(base, "ImpIterations", real="float", nx=316, omp=2, solver=None, lists=None))
+            if b:
+                info("IMP iterations/s, 2D N=1e5 float, 2 threads / baseline (same session)", ips(r) / b)
+        cost = metric_value(r, "iteration_in_sweeps")
+        if cost:
+            (check_at_most if omp == 2 else lambda t, v, g: info(t, v))(
+                f"relaxed IMP iteration / bare sweep of the same particles, 2D N=1e5 float {omp} thr", cost, 1.25)
+        full = _lookup(rows, "ImpIterations", real="float", nx=316, omp=omp, solver=None, lists="full")
+        if full and ips(full):
+            info(f"IMP iterations/s, lists tight / full (same file), {omp} thr", ips(r) / ips(full))
+    # Anderson's cost per iteration over a relaxed one, as a fraction of a sweep: the bare sweep
+    # inside the relaxed row where it has one (per_sweep_ms), else the GradDiv row of the same size.
     for real in ("float", "double"):
         for omp in (1, 2):
             a = _lookup(rows, "ImpIterations", real=real, nx=316, omp=omp, solver="anderson")
-            r = _lookup(rows, "ImpIterations", real=real, nx=316, omp=omp, solver=None)
+            r = _lookup(rows, "ImpIterations", real=real, nx=316, omp=omp, solver=None, lists=None)
             s = _lookup(rows, "GradDiv", path="simd", real=real, dim=2, hdx=2, n=100000, omp=omp)
-            ta, tr, ts = (metric_value(x, "real_time") if x else None for x in (a, r, s))
+            ta, tr = (metric_value(x, "real_time") if x else None for x in (a, r))
+            inside = metric_value(r, "per_sweep_ms") if r else None  # ms; metric_value's times are ns
+            ts = 1e6 * inside if inside else (metric_value(s, "real_time") if s else None)
             if ta and tr and ts:
                 k = float(next(parse_name(n)[1].get("k", 1) for n, x in rows.items() if x is a))
                 check_at_most(f"Anderson overhead per iteration / sweep, 2D N=1e5 {real} {omp} thr",
                               (ta - tr) / k / ts, 0.25)
-    # The Schur preconditioner's pieces (bench_precond.cpp) in sweeps of the same particles.
+    # The Schur preconditioner's pieces (bench_precond.cpp) in sweeps of the same particles; its
+    # product against the triad's bandwidth, its assembly of G against a sweep.
     for n in (10000, 100000):
         for omp in (1, 2):
             s = _lookup(rows, "GradDiv", path="simd", real="double", dim=2, hdx=2, n=n, omp=omp)
@@ -719,6 +736,15 @@ def targets(doc, base_doc=None):
                 t = metric_value(r, "real_time") if r else None
                 if t and ts:
                     info(f"Schur preconditioner {what} / sweep, 2D N={n} double {omp} thr", t / ts)
+            setup = _lookup(rows, "SchurSetup", real="double", dim=2, hdx=2, n=n, omp=omp)
+            assembly = 1e6 * metric_value(setup, "assembly_ms") if setup and metric_value(setup, "assembly_ms") else None
+            if assembly and ts and n == 100000:
+                check_at_most(f"Schur preconditioner assembly of G / sweep, 2D N={n} double {omp} thr", assembly / ts, 1.5)
+            product = _lookup(rows, "SchurProduct", real="double", dim=2, hdx=2, n=n, omp=omp)
+            triad = _lookup(rows, "Triad", real="double", omp=omp)
+            bw, tbw = (metric_value(x, "bytes_per_second") if x else None for x in (product, triad))
+            if bw and tbw and n == 100000:
+                check(f"Schur product with K, bytes/s / triad's, 2D N={n} double {omp} thr", bw / tbw, 0.7)
     return out
 
 

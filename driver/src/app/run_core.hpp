@@ -342,6 +342,7 @@ class RunCore : public RunObserver<Real, Dim>, public Persistent {
                         {"first_unconverged_step", first_unconverged_},
                         {"residual_worst", st.worst_residual},
                         {"sorts", st.sorts},
+                        {"list_widenings", assembly_.integrator->list_widenings()},
                         {"rejected_steps", loop.control.rejected()},
                         {"dt_min_used", loop.control.cfl_min_used()},
                         {"cfl_mean", loop.control.cfl_mean()},

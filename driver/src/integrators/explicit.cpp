@@ -34,6 +34,12 @@ class ExplicitIntegrator : public Integrator<typename M::real_type, M::dim> {
 
   long sweeps() const override { return nb_.sweeps(); }
   long sorts() const override { return nb_.sorts(); }
+  long list_widenings() const override { return nb_.list_widenings(); }
+  SolverWork work() const override {
+    SolverWork w;
+    w.sweeps_s = nb_.sweep_seconds();
+    return w;
+  }
 
  protected:
   // Rates a_, d_ at (x, u, rho) with V = m/rho and p = p(rho).

@@ -69,10 +69,12 @@ class ImpIntegrator final : public Integrator<typename M::real_type, M::dim> {
 
   long sweeps() const override { return nb_.sweeps(); }
   long sorts() const override { return nb_.sorts(); }
+  long list_widenings() const override { return nb_.list_widenings(); }
   SolverWork work() const override {
     SolverWork w;
     w.krylov = solver_->counts().krylov;
     w.evaluations_s = evaluations_s_;
+    w.sweeps_s = nb_.sweep_seconds();
     if (preconditioner_) {
       w.applies = preconditioner_->applies();
       w.setups = preconditioner_->setups();

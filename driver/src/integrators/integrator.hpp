@@ -26,9 +26,10 @@ struct SolverWork {
   long setups = 0;                // preconditioner set-ups (assembly, lines, coarse grid)
   double preconditioner_s = 0;    // wall time in the preconditioner (set-ups and applications)
   double evaluations_s = 0;       // wall time in the map's evaluations (mid state, sweep, residuals)
+  double sweeps_s = 0;            // wall time in the sweeps alone
   SolverWork operator-(const SolverWork& o) const {
-    return {krylov - o.krylov, applies - o.applies, setups - o.setups, preconditioner_s - o.preconditioner_s,
-            evaluations_s - o.evaluations_s};
+    return {krylov - o.krylov,         applies - o.applies,         setups - o.setups,
+            preconditioner_s - o.preconditioner_s, evaluations_s - o.evaluations_s, sweeps_s - o.sweeps_s};
   }
   SolverWork& operator+=(const SolverWork& o) {
     krylov += o.krylov;
@@ -36,6 +37,7 @@ struct SolverWork {
     setups += o.setups;
     preconditioner_s += o.preconditioner_s;
     evaluations_s += o.evaluations_s;
+    sweeps_s += o.sweeps_s;
     return *this;
   }
 };
@@ -65,6 +67,8 @@ class Integrator {
   // Sweeps and sorts since construction (a step that throws has still cost them).
   virtual long sweeps() const = 0;
   virtual long sorts() const = 0;
+  // The neighbour lists' widenings (particles/neighbourhood.hpp, "Lists") since construction.
+  virtual long list_widenings() const { return 0; }
   virtual SolverWork work() const { return {}; }
   // Called after every fixed-point iteration with (iteration, residual) when set.
   std::function<void(int, double)> on_iteration;

@@ -8,6 +8,15 @@
 // always, for testing). A sort hands its cell order to the particles, which apply it to every
 // field at once.
 //
+// Lists. The sweeps walk candidate lists (impsph/cell_list.hpp, "List skin") that reach only as
+// far as the motion between two sorts needs, so that fewer candidates lie outside the support.
+// At a step's first sort the list skin is four times the largest displacement from the sorted
+// positions seen between the sort before and this one (a pair's two particles may each move
+// twice as far as last time), at least skin/32 and at most the skin; the first sort of a run, a sort within a step and
+// --lists full take the whole skin. A particle that moves beyond list_skin/2 widens the lists to
+// the skin (a rebuild of the lists, no sort, counted by list_widenings()). Lists keep their
+// candidates' order, so results do not depend on any of this.
+//
 // Guard: particles that clump into a few cells make a sweep O(N^2). After every sort the
 // largest cell is compared with the largest of the first sort; more than clump_factor times
 // as many particles (and clump_margin more) stops the step with std::domain_error (the run
@@ -27,6 +36,7 @@
 // raised on all (parallel/collective.hpp).
 #include <algorithm>
 #include <array>
+#include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <memory>
@@ -132,7 +142,7 @@ class Neighbourhood {
   // radius: the kernel's support; h: the unit of the skin.
   // Throws std::invalid_argument for a periodic box too small for the search (a pair would meet
   // more than one image).
-  Neighbourhood(Real radius, double h, const NeighbourSettings& s) : rebuild_(s.rebuild) {
+  Neighbourhood(Real radius, double h, const NeighbourSettings& s) : rebuild_(s.rebuild), lists_(s.lists) {
     options_.radius = radius;
     options_.skin = Real(s.skin * h);
     options_.cells_per_radius = s.cells_per_radius;
@@ -158,16 +168,25 @@ class Neighbourhood {
     if (Distribution<Real, Dim>* D = P.distribution()) return prepare_distributed(P, xs, *D);
     const auto xp = const_positions(P, xs);
     const bool start = step_started_ || !sorted_;
-    const bool need = start || rebuild_ == Rebuild::always || !cells_->still_valid(xp);
+    const Real moved = start || rebuild_ == Rebuild::always ? Real(0) : cells_->max_displacement(xp);
+    const bool need = start || rebuild_ == Rebuild::always || !(moved <= Real(0.5) * options_.skin);
     step_started_ = false;
-    if (!need) return false;
+    if (!need) {
+      keep_lists(moved);
+      return false;
+    }
     wrap(P, xs);
     P.apply(cells_->build(xp, P.size(), P.size()), start);
     sorted_ = true;
     ++sorts_;
+    set_list_skin(start);
     check_clumping();
     return true;
   }
+
+  // The lists' widenings so far (a particle beyond list_skin/2: "Lists" above).
+  long list_widenings() const { return widenings_; }
+  Real list_skin() const { return cells_->list_skin(); }
 
   static constexpr std::size_t clump_factor = 8, clump_margin = 32;
   // The most particles one cell held at the first sort, and at the last.
@@ -199,7 +218,9 @@ class Neighbourhood {
     view.vol = const_cast<Real*>(C[vol]);
     view.p = const_cast<Real*>(C[p]);
     out.div = P[div];
+    const auto t0 = std::chrono::steady_clock::now();
     if (view.n_owned > 0) grad_div(SimdPath{}, *cells_, kernel, view, out, InputCheck::structure);
+    sweep_s_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     ++sweeps_;
   }
 
@@ -219,11 +240,15 @@ class Neighbourhood {
     in.p = const_cast<Real*>(p);
     out.div = div;
     // The integrators check their states themselves (every mid state and every step end).
+    const auto t0 = std::chrono::steady_clock::now();
     grad_div(SimdPath{}, *cells_, kernel, in, out, InputCheck::structure);
+    sweep_s_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     ++sweeps_;
   }
 
   long sweeps() const { return sweeps_; }
+  // Wall time in the sweeps themselves (without the ghost refresh), since construction.
+  double sweep_seconds() const { return sweep_s_; }
   long sorts() const { return sorts_; }
 
   // Every pair of owned particles within the kernel's support at positions x, which the last
@@ -243,10 +268,15 @@ class Neighbourhood {
   bool prepare_distributed(Particles<Real, Dim>& P, const VectorId<Dim>& xs, Distribution<Real, Dim>& D) {
     const Communicator& comm = P.comm();
     const bool start = step_started_ || !sorted_;
-    bool need = start || rebuild_ == Rebuild::always || !cells_->still_valid(const_positions(P, xs));
-    need = comm.any(need);
+    // Every rank's largest displacement: a ghost's is its owner's (ghosts are refreshed later).
+    Real moved = start || rebuild_ == Rebuild::always ? Real(0) : cells_->max_displacement(const_positions(P, xs));
+    moved = Real(comm.max(double(moved)));
+    const bool need = start || rebuild_ == Rebuild::always || !(moved <= Real(0.5) * options_.skin);
     step_started_ = false;
-    if (!need) return false;
+    if (!need) {
+      keep_lists(moved);
+      return false;
+    }
     wrap(P, xs);
     if (start) D.migrate(P, xs);
     D.build_halo(P, xs, double(options_.radius) + double(options_.skin));
@@ -256,8 +286,27 @@ class Neighbourhood {
     D.reordered(*perm, P.size());
     sorted_ = true;
     ++sorts_;
+    set_list_skin(start);
     collectively(comm, [&] { check_clumping(); });
     return true;
+  }
+
+  // At a sort: the lists' skin ("Lists" above), from the motion seen since the sort before.
+  void set_list_skin(bool step_start) {
+    Real s = options_.skin;
+    if (lists_ == ListReach::tight && step_start && rebuild_ == Rebuild::automatic && observed_ >= Real(0))
+      s = std::min(options_.skin, std::max(options_.skin / Real(32), Real(4) * observed_));
+    cells_->set_list_skin(s);
+    observed_ = Real(0);
+  }
+
+  // Between sorts: the motion seen, and the lists widened if a particle outran them.
+  void keep_lists(Real moved) {
+    observed_ = std::max(observed_, moved);
+    if (!(moved <= Real(0.5) * cells_->list_skin())) {
+      cells_->set_list_skin(options_.skin);
+      ++widenings_;
+    }
   }
 
   void check_clumping() {
@@ -320,11 +369,15 @@ class Neighbourhood {
 
   CellListOptions<Real, Dim> options_;
   Rebuild rebuild_;
+  ListReach lists_;
+  Real observed_ = Real(-1);  // largest displacement since the last sort; < 0 before the first
+  long widenings_ = 0;
   std::size_t first_largest_ = 0, largest_ = 0;
   std::unique_ptr<CellList<Real, Dim>> cells_;
   bool sorted_ = false;
   bool step_started_ = true;
   long sweeps_ = 0, sorts_ = 0;
+  double sweep_s_ = 0;
 };
 
 // Particles with no other particle within radius (the kernel's support): they would never

@@ -409,7 +409,8 @@ std::size_t AcousticSchur<Real, Dim>::coarse_size() const {
 
 template <class Real, int Dim>
 void AcousticSchur<Real, Dim>::assemble(const SchurState<Real, Dim>& s, NeighbourPairs<Dim>& pairs,
-                                        const std::vector<double>& factor) {
+                                        const std::vector<double>& factor,
+                                        std::chrono::steady_clock::time_point started) {
   Impl& m = *impl_;
   const std::size_t n = s.n;
   if (n == 0) throw std::invalid_argument("acoustic preconditioner: no particles");
@@ -450,6 +451,7 @@ void AcousticSchur<Real, Dim>::assemble(const SchurState<Real, Dim>& s, Neighbou
     }
     m.gd[std::size_t(i)] = d;
   }
+  assembly_seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
 
   // Lines along each axis: particles in the same row of spacing-wide bins across it.
   std::array<double, Dim> lo;

@@ -45,12 +45,15 @@ class AcousticSchur final : public StepPreconditioner<Real, Dim> {
   void setup(const SchurState<Real, Dim>& s, NeighbourPairs<Dim>& pairs, const SphKernel<Real, Dim>& kernel) override {
     const auto t0 = std::chrono::steady_clock::now();
     resize_for_refill(factor_, pairs.j.size());
-    for (std::size_t p = 0; p < pairs.j.size(); ++p) {
+    const long long np = (long long)pairs.j.size();
+#pragma omp parallel for schedule(static)
+    for (long long q = 0; q < np; ++q) {
+      const std::size_t p = std::size_t(q);
       double r2 = 0;
       for (int k = 0; k < Dim; ++k) r2 += pairs.r[p][std::size_t(k)] * pairs.r[p][std::size_t(k)];
       factor_[p] = double(kernel.grad_factor(Real(r2)));
     }
-    assemble(s, pairs, factor_);
+    assemble(s, pairs, factor_, t0);
     seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }
   void setup(const SchurState<Real, Dim>& s, NeighbourPairs<Dim>&& pairs, const SphKernel<Real, Dim>& kernel) {
@@ -64,6 +67,9 @@ class AcousticSchur final : public StepPreconditioner<Real, Dim> {
   long setups() const override { return setups_; }
   long applies() const override { return applies_; }
   double seconds() const override { return seconds_; }
+  // Of that, in assembling G (the kernel factors and the entries, from the pairs): for the
+  // benchmarks' cost of the assembly in sweeps.
+  double assembly_seconds() const { return assembly_seconds_; }
   // Lines and the coarse grid over one process's particles only.
   bool distributed() const override { return false; }
 
@@ -73,13 +79,14 @@ class AcousticSchur final : public StepPreconditioner<Real, Dim> {
   void cycle(const double* b, double* y);
 
  private:
-  void assemble(const SchurState<Real, Dim>& s, NeighbourPairs<Dim>& pairs, const std::vector<double>& factor);
+  void assemble(const SchurState<Real, Dim>& s, NeighbourPairs<Dim>& pairs, const std::vector<double>& factor,
+                std::chrono::steady_clock::time_point started);
 
   struct Impl;
   std::unique_ptr<Impl> impl_;
   std::vector<double> factor_;
   long setups_ = 0, applies_ = 0;
-  double seconds_ = 0;
+  double seconds_ = 0, assembly_seconds_ = 0;
 };
 
 }  // namespace impsph

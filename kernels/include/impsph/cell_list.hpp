@@ -12,6 +12,15 @@
 // The list stays valid while every particle has moved at most skin/2 from where it was at
 // sort(): then all pairs closer than radius are among the candidates. still_valid() checks that.
 //
+// List skin. The candidate lists below (pair list, cluster list) reach radius + list_skin, where
+// list_skin <= skin is the host's to set (set_list_skin; skin unless set): a host that knows its
+// particles move less than skin/2 before the next sort (an implicit step's iterates, positions
+// held at the step's start) gets lists with fewer candidates outside the support. The lists then
+// hold while every particle is within list_skin/2 of its sorted position (lists_valid()); a host
+// that finds one beyond it widens them (set_list_skin(skin): rebuilt, no sort). The lists'
+// candidates keep their order, so a sum over them is the same bit for bit whatever list_skin is
+// (a candidate outside the support adds an exact zero).
+//
 // Pair list. The sweeps do not walk the cells themselves: pair_list(width) gives, for every owned
 // particle i, its candidates as a flat list of items, built once per sort (on first use, for the
 // SIMD width asked for) and reused by every sweep until the next sort()/build(). An item is a
@@ -19,15 +28,17 @@
 // 1: a run [j0 + lo, j0 + hi)), with the periodic image shift of its cell range. The candidates
 // are the cell ranges clipped to the x slab |x_j - x_i| < radius + skin and trimmed at both ends
 // to the first and last particle within Euclidean distance radius + skin, all at the positions of
-// the last sort. Validity contract: the list (like the cell list) holds every pair closer than
-// radius while every particle is within skin/2 of its position at the last sort, whatever the
-// positions are now; it is rebuilt by the next sort()/build(), and the operators' checked mode
-// (InputCheck::full) verifies the displacement before every sweep.
+// the last sort; the windows that hold none within radius + list_skin are dropped and the lanes
+// outside those masked off (the windows stay where the whole skin puts them, so a candidate keeps
+// its lane). Validity contract: the list holds every pair closer than radius
+// while every particle is within list_skin/2 of its position at the last sort, whatever the
+// positions are now; it is rebuilt by the next sort()/build() or set_list_skin(), and the
+// operators' checked mode (InputCheck::full) verifies the displacement before every sweep.
 //
 // Cluster list. The SIMD sweep in 2D runs the other way round: a batch holds `width` consecutive
 // owned particles (a cluster; clusters never cross a row of cells, so each is compact), and each
 // of its candidates j is broadcast to all lanes. cluster_list(width) gives, per cluster, the
-// particles within radius + skin of one of its members (positions of the last sort), each once,
+// particles within radius + list_skin of one of its members (positions of the last sort), each once,
 // in groups of one periodic shift, the same on every SIMD arch (the test is compiled per arch).
 // No lane sums are needed: lane l accumulates the sums of particle first + l. Same validity
 // contract as the pair list.
@@ -155,6 +166,12 @@ class CellList {
 
   // True while every particle is within skin/2 of its position at the last sort().
   bool still_valid(const std::array<const Real*, Dim>& x) const;
+  // The candidate lists' skin ("List skin" above): 0 <= s <= skin, else std::invalid_argument.
+  // A new value drops the lists of this sort (rebuilt on next use); not while a sweep runs.
+  void set_list_skin(Real s);
+  Real list_skin() const { return list_skin_; }
+  // True while every particle is within list_skin/2 of its position at the last sort().
+  bool lists_valid(const std::array<const Real*, Dim>& x) const;
   // Largest distance of a particle from its position at the last sort().
   Real max_displacement(const std::array<const Real*, Dim>& x) const;
   // The first particle (lowest index) that is farther than limit from its position at the last
@@ -237,6 +254,7 @@ class CellList {
   };
 
   Options opt_;
+  Real list_skin_;
   std::size_t n_owned_ = 0, n_total_ = 0, num_cells_ = 0;
   std::array<std::size_t, Dim> ncell_{};
   std::array<Real, Dim> origin_{}, edge_{}, inv_edge_{}, period_{};
