@@ -409,7 +409,7 @@ std::size_t AcousticSchur<Real, Dim>::coarse_size() const {
 
 template <class Real, int Dim>
 void AcousticSchur<Real, Dim>::assemble(const SchurState<Real, Dim>& s, NeighbourPairs<Dim>& pairs,
-                                        const std::vector<double>& factor,
+                                        const SphKernel<Real, Dim>& kernel,
                                         std::chrono::steady_clock::time_point started) {
   Impl& m = *impl_;
   const std::size_t n = s.n;
@@ -443,7 +443,10 @@ void AcousticSchur<Real, Dim>::assemble(const SchurState<Real, Dim>& s, Neighbou
   for (long long i = 0; i < nn; ++i) {
     std::array<double, Dim> d{};
     for (std::size_t p = m.start[std::size_t(i)]; p < m.start[std::size_t(i) + 1]; ++p) {
-      const double c = m.vol[m.nbr[p]] * factor[p];
+      // The kernel's factor at the pair's separation, as the sweep takes it (in Real).
+      double r2 = 0;
+      for (int k = 0; k < Dim; ++k) r2 += pairs.r[p][std::size_t(k)] * pairs.r[p][std::size_t(k)];
+      const double c = m.vol[m.nbr[p]] * double(kernel.grad_factor(Real(r2)));
       for (int k = 0; k < Dim; ++k) {
         m.g[p][std::size_t(k)] = c * pairs.r[p][std::size_t(k)];
         d[std::size_t(k)] += m.g[p][std::size_t(k)];

@@ -44,16 +44,7 @@ class AcousticSchur final : public StepPreconditioner<Real, Dim> {
   // when a factorisation fails (a c^2 or density that is not positive, or a singular block).
   void setup(const SchurState<Real, Dim>& s, NeighbourPairs<Dim>& pairs, const SphKernel<Real, Dim>& kernel) override {
     const auto t0 = std::chrono::steady_clock::now();
-    resize_for_refill(factor_, pairs.j.size());
-    const long long np = (long long)pairs.j.size();
-#pragma omp parallel for schedule(static)
-    for (long long q = 0; q < np; ++q) {
-      const std::size_t p = std::size_t(q);
-      double r2 = 0;
-      for (int k = 0; k < Dim; ++k) r2 += pairs.r[p][std::size_t(k)] * pairs.r[p][std::size_t(k)];
-      factor_[p] = double(kernel.grad_factor(Real(r2)));
-    }
-    assemble(s, pairs, factor_, t0);
+    assemble(s, pairs, kernel, t0);
     seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }
   void setup(const SchurState<Real, Dim>& s, NeighbourPairs<Dim>&& pairs, const SphKernel<Real, Dim>& kernel) {
@@ -79,12 +70,11 @@ class AcousticSchur final : public StepPreconditioner<Real, Dim> {
   void cycle(const double* b, double* y);
 
  private:
-  void assemble(const SchurState<Real, Dim>& s, NeighbourPairs<Dim>& pairs, const std::vector<double>& factor,
+  void assemble(const SchurState<Real, Dim>& s, NeighbourPairs<Dim>& pairs, const SphKernel<Real, Dim>& kernel,
                 std::chrono::steady_clock::time_point started);
 
   struct Impl;
   std::unique_ptr<Impl> impl_;
-  std::vector<double> factor_;
   long setups_ = 0, applies_ = 0;
   double seconds_ = 0, assembly_seconds_ = 0;
 };
