@@ -33,10 +33,13 @@ namespace {
 
 template <class Real, int Dim>
 struct SweepCase {
-  SweepCase(int nx, double hdx)
+  // tight: the lists of an implicit step's iterations, whose particles barely move: the list
+  // skin at the driver's floor, skin/32 (particles/neighbourhood.hpp, "Lists").
+  SweepCase(int nx, double hdx, bool tight)
       : P(jittered_lattice<Real, Dim>(nx)), out(P.n_owned()), kernel(Real(hdx / nx)), cells(options(kernel)) {
     auto v = P.view();
     cells.sort(v);
+    if (tight) cells.set_list_skin(cells.options().skin / Real(32));
     count();
   }
 
@@ -92,23 +95,23 @@ struct SweepCase {
 // One configuration at a time: benchmarks of the same configuration are registered together and
 // share it; Google Benchmark calls a benchmark function several times while it sizes the run.
 template <class Real, int Dim>
-SweepCase<Real, Dim>& sweep_case(int nx, double hdx) {
+SweepCase<Real, Dim>& sweep_case(int nx, double hdx, bool tight) {
   static std::string key;
   static std::shared_ptr<void> slot;
   const std::string k = std::string(real_name<Real>()) + "/" + std::to_string(Dim) + "/" + std::to_string(nx) +
-                        "/" + std::to_string(hdx) + "/" + simd_arch();
+                        "/" + std::to_string(hdx) + "/" + simd_arch() + (tight ? "/tight" : "");
   if (k != key || !slot) {
     slot.reset();
-    slot = std::make_shared<SweepCase<Real, Dim>>(nx, hdx);
+    slot = std::make_shared<SweepCase<Real, Dim>>(nx, hdx, tight);
     key = k;
   }
   return *static_cast<SweepCase<Real, Dim>*>(slot.get());
 }
 
 template <class Real, int Dim, class Path>
-void grad_div_sweep(benchmark::State& state, int nx, double hdx, int threads) {
+void grad_div_sweep(benchmark::State& state, int nx, double hdx, int threads, bool tight = false) {
   constexpr bool simd = std::is_same<Path, SimdPath>::value;
-  auto& c = sweep_case<Real, Dim>(nx, hdx);
+  auto& c = sweep_case<Real, Dim>(nx, hdx, tight);
   set_threads(threads);
   const auto in = c.P.view();
   const auto out = c.out.view();
@@ -160,6 +163,12 @@ void register_config(double hdx) {
       }
     }
   }
+  // The SIMD sweep with the tight lists of an implicit step's iterations, at N = 1e5.
+  const int nx = lattice_side<Dim>(1e5);
+  for (int threads : {1, 2})
+    add(std::string("GradDiv/path:simd/real:") + real_name<Real>() + "/dim:" + std::to_string(Dim) + "/hdx:" +
+            hdx_name(hdx) + "/n:100000/lists:tight/omp:" + std::to_string(threads),
+        [=](benchmark::State& s) { grad_div_sweep<Real, Dim, SimdPath>(s, nx, hdx, threads, true); });
 }
 
 }  // namespace

@@ -95,6 +95,12 @@ def cmd_targets(a):
     return bench.OK
 
 
+def cmd_sidebyside(a):
+    rows = bench.side_by_side([bench.load_results(f) for f in a.base], [bench.load_results(f) for f in a.new])
+    print(bench.format_side_by_side(rows, tuple(a.labels)))
+    return bench.OK
+
+
 def cmd_plot(a):
     for path in bench.plot(bench.load_results(a.file), a.out):
         print(path)
@@ -157,6 +163,12 @@ def main(argv=None):
     t.add_argument("file")
     t.add_argument("--baseline", help="a run of the baseline build from the same session: speed-ups over it")
     t.set_defaults(fn=cmd_targets)
+
+    sb = sub.add_parser("sidebyside", help="the targets over interleaved rounds of a base and a new build (markdown)")
+    sb.add_argument("--base", nargs="+", required=True, help="the base build's result files, one a round")
+    sb.add_argument("--new", nargs="+", required=True, help="the new build's, in the same order")
+    sb.add_argument("--labels", nargs=2, default=["base", "now"], metavar=("BASE", "NEW"), help="column titles")
+    sb.set_defaults(fn=cmd_sidebyside)
 
     a = p.parse_args(argv)
     try:

@@ -38,6 +38,7 @@ add_test(NAME Tools.PaperNumbers COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE
 
 # The README's and docs/results.md's "where the IMP pays" against docs/fair/fair.csv.
 add_test(NAME Tools.FairNumbers COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_fair_numbers.py)
+add_test(NAME Tools.BenchSideBySide COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_bench_side_by_side.py)
 
 # The README's numbers of the main job against docs/impact.csv.
 add_test(NAME Tools.ImpactNumbers COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_impact_numbers.py)

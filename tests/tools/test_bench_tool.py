@@ -230,6 +230,30 @@ class TargetsTest(ToolCase):
         self.assertTrue(checked[1].startswith("NOT MET") and "0.6667 (target >= 0.7)" in checked[1])
 
 
+class SideBySideTest(ToolCase):
+    def test_rounds_give_medians_and_the_base_is_set_against_the_new_sweep(self):
+        imp = "ImpIterations/real:float/dim:2/nx:316/n:100000/k:20/{}omp:2/real_time"
+        base = [self.write(f"b{r}.json", doc(row(imp.format(""), t))) for r, t in ((1, 30.0), (2, 32.0), (3, 40.0))]
+        # the new build: iterations of 1.4, 1.5, 1.6 sweeps; its sweep with full lists 1.2 ms
+        new = [self.write(f"n{r}.json", doc(row(imp.format(""), 28.0, iteration_in_sweeps=c, per_sweep_ms=1.0),
+                                            row(imp.format("lists:full/"), 30.0, per_sweep_ms=1.2)))
+               for r, c in ((1, 1.4), (2, 1.6), (3, 1.5))]
+        p = self.tool("sidebyside", "--base", *base, "--new", *new, "--labels", "old", "new")
+        self.assertEqual(p.returncode, 0, p.stderr)
+        lines = p.stdout.splitlines()
+        self.assertEqual(lines[0], "| target (N = 1e5) | goal | old | new | |")
+        first = [ln for ln in lines if "bare sweep" in ln and "2 thr" in ln][0]
+        # Both columns by one rule, the step's time over 20 sweeps of the new build in the same
+        # round: base 30, 32, 40 ms / 20 / 1.2 ms (the lists of the whole skin, as the base build
+        # has) = 1.25, 1.33, 1.67; new 28 ms / 20 / 1 ms = 1.4 in every round.
+        self.assertIn("| <= 1.25 | 1.33 (1.25-1.67) | 1.4 | **not met** |", first)
+        # Targets without their rows in the files are shown without values, never guessed.
+        for ln in lines[2:]:
+            if "bare sweep" not in ln:
+                self.assertTrue(ln.endswith("| - | - |  |"), ln)
+        self.assertEqual(self.tool("sidebyside", "--base", base[0], "--new", *new).returncode, 2)
+
+
 class HelpersTest(unittest.TestCase):
     def test_parse_name(self):
         fam, f = bench.parse_name("GradDiv/path:simd/real:float/dim:3/hdx:1.3/n:100000/omp:2/real_time")

@@ -561,7 +561,7 @@ def plot(doc, out_dir):
     if configs:
         fig, axes = plt.subplots(1, len(configs), figsize=(5 * len(configs), 4), squeeze=False)
         for ax, (dim, hdx) in zip(axes[0], configs):
-            series = _series(rows, "GradDiv", "items_per_second", match={"dim": dim, "hdx": hdx},
+            series = _series(rows, "GradDiv", "items_per_second", match={"dim": dim, "hdx": hdx, "lists": None},
                              group=("path", "real", "omp"))
             colours = {("simd", "float"): "C0", ("simd", "double"): "C1",
                        ("scalar", "float"): "C2", ("scalar", "double"): "C3"}
@@ -666,7 +666,7 @@ def targets(doc, base_doc=None):
     configs = ((2, 2, 0.33), (3, 1.3, 0.25))  # dim, h/dx, fraction of the FMA peak (float, 1 thread)
     n = 100000
     for dim, hdx, peak_goal in configs:
-        sweep = dict(family="GradDiv", dim=dim, hdx=hdx, path="simd", n=n)
+        sweep = dict(family="GradDiv", dim=dim, hdx=hdx, path="simd", n=n, lists=None)
         f1 = ips(_lookup(rows, **sweep, real="float", omp=1))
         if f1 is None:
             continue
@@ -716,7 +716,7 @@ def targets(doc, base_doc=None):
         for omp in (1, 2):
             a = _lookup(rows, "ImpIterations", real=real, nx=316, omp=omp, solver="anderson")
             r = _lookup(rows, "ImpIterations", real=real, nx=316, omp=omp, solver=None, lists=None)
-            s = _lookup(rows, "GradDiv", path="simd", real=real, dim=2, hdx=2, n=100000, omp=omp)
+            s = _lookup(rows, "GradDiv", path="simd", real=real, dim=2, hdx=2, n=100000, omp=omp, lists=None)
             ta, tr = (metric_value(x, "real_time") if x else None for x in (a, r))
             inside = metric_value(r, "per_sweep_ms") if r else None  # ms; metric_value's times are ns
             ts = 1e6 * inside if inside else (metric_value(s, "real_time") if s else None)
@@ -728,7 +728,7 @@ def targets(doc, base_doc=None):
     # product against the triad's bandwidth, its assembly of G against a sweep.
     for n in (10000, 100000):
         for omp in (1, 2):
-            s = _lookup(rows, "GradDiv", path="simd", real="double", dim=2, hdx=2, n=n, omp=omp)
+            s = _lookup(rows, "GradDiv", path="simd", real="double", dim=2, hdx=2, n=n, omp=omp, lists=None)
             ts = metric_value(s, "real_time") if s else None
             for family, what in (("SchurPairs", "neighbour pairs"), ("SchurSetup", "set-up (G, lines, coarse grid)"),
                                  ("SchurProduct", "product with K"), ("SchurApply", "application")):
@@ -746,6 +746,131 @@ def targets(doc, base_doc=None):
             if bw and tbw and n == 100000:
                 check(f"Schur product with K, bytes/s / triad's, 2D N={n} double {omp} thr", bw / tbw, 0.7)
     return out
+
+
+SIDE_BY_SIDE_BEGIN = "<!-- side-by-side: begin (tools/bench.py sidebyside) -->"
+SIDE_BY_SIDE_END = "<!-- side-by-side: end -->"
+
+
+def _median_range(values):
+    v = sorted(x for x in values if x is not None)
+    if not v:
+        return None
+    m = v[len(v) // 2] if len(v) % 2 else 0.5 * (v[len(v) // 2 - 1] + v[len(v) // 2])
+    return m, v[0], v[-1]
+
+
+def _ratio(a, b):
+    return a / b if a and b else None
+
+
+def side_by_side(base_docs, new_docs):
+    """The targets measured in interleaved rounds (base_docs[i] and new_docs[i] from one round):
+    [(target, goal, base (median, min, max) or None, new (median, min, max) or None)], goal as
+    ">= x" or "<= x" or "" (stated only). The base build has no counters of the sweep inside the
+    IMP's step: its iteration is set against the new build's sweep with the lists of the whole
+    skin (the base build's lists; its sweep is the same code), in the same round."""
+    if len(base_docs) != len(new_docs) or not new_docs:
+        raise BenchError("sidebyside: give as many --base files as --new files, one pair a round")
+    rounds = [(representative_rows(b), representative_rows(n)) for b, n in zip(base_docs, new_docs)]
+    ips = lambda r: metric_value(r, "items_per_second") if r else None  # noqa: E731
+    ms = lambda r, k: (1e6 * metric_value(r, k)) if r and metric_value(r, k) else None  # noqa: E731
+    imp = dict(real="float", nx=316)
+    rows = []
+
+    def row(target, goal, base_fn, new_fn):
+        b = _median_range([base_fn(b, n) for b, n in rounds]) if base_fn else None
+        rows.append((target, goal, b, _median_range([new_fn(b, n) for b, n in rounds])))
+
+    def iteration(doc, n, omp, inside):
+        r = _lookup(doc, "ImpIterations", **imp, omp=omp, solver=None, lists=None)
+        sweep = ms(_lookup(n, "ImpIterations", **imp, omp=omp, solver=None, lists=inside), "per_sweep_ms")
+        t = metric_value(r, "real_time") if r else None
+        return t / 20 / sweep if t and sweep else None
+
+    def anderson(doc, n, omp, inside):  # inside "ms": in milliseconds, not in sweeps
+        a = _lookup(doc, "ImpIterations", **imp, omp=omp, solver="anderson")
+        r = _lookup(doc, "ImpIterations", **imp, omp=omp, solver=None, lists=None)
+        sweep = 1e6 if inside == "ms" else ms(_lookup(n, "ImpIterations", **imp, omp=omp, solver=None, lists=inside),
+                                                 "per_sweep_ms")
+        ta, tr = (metric_value(x, "real_time") if x else None for x in (a, r))
+        return (ta - tr) / 20 / sweep if ta and tr and sweep else None
+
+    def peak(doc, dim, hdx, lists=None):
+        r = _lookup(doc, "GradDiv", path="simd", real="float", dim=dim, hdx=hdx, n=100000, omp=1, lists=lists)
+        p = _lookup(doc, "PeakFma", real="float", omp=1)
+        u, g = (metric_value(r, "useful_gflops") if r else None), (metric_value(p, "gflops") if p else None)
+        return u / g if u and g else None
+
+    def sweep_ratio(doc, dim, hdx, num, den):
+        a, b = (ips(_lookup(doc, "GradDiv", path="simd", dim=dim, hdx=hdx, n=100000, real=r, omp=o, lists=None))
+                for r, o in (num, den))
+        return a / b if a and b else None
+
+    for omp in (2, 1):
+        row(f"relaxed IMP iteration / bare sweep of the same particles, float, {omp} thr", "<= 1.25" if omp == 2 else "",
+            lambda b, n, o=omp: iteration(b, n, o, "full"), lambda b, n, o=omp: iteration(n, n, o, None))
+    for omp in (2, 1):
+        row(f"IMP iterations/s, float, {omp} thr", "",
+            lambda b, n, o=omp: ips(_lookup(b, "ImpIterations", **imp, omp=o, solver=None, lists=None)),
+            lambda b, n, o=omp: ips(_lookup(n, "ImpIterations", **imp, omp=o, solver=None, lists=None)))
+        row(f"IMP iterations/s, float, {omp} thr: lists tight / full (--lists)", "", None,
+            lambda b, n, o=omp: _ratio(*(ips(_lookup(n, "ImpIterations", **imp, omp=o, solver=None, lists=k))
+                                         for k in (None, "full"))))
+    for dim, hdx, goal in ((2, 2, 0.33), (3, 1.3, 0.25)):
+        row(f"{dim}D sweep, float, 1 thr: useful FLOP/s / PeakFma", f">= {goal:g}",
+            lambda b, n, d=dim, h=hdx: peak(b, d, h), lambda b, n, d=dim, h=hdx: peak(n, d, h))
+        row(f"{dim}D sweep, float, 1 thr, the lists of an implicit step (lists:tight): the same", "",
+            None, lambda b, n, d=dim, h=hdx: peak(n, d, h, "tight"))
+        row(f"{dim}D sweep, float, 1 thr: useful pairs/s, lists:tight / the whole skin", "", None,
+            lambda b, n, d=dim, h=hdx: _ratio(*(ips(_lookup(n, "GradDiv", path="simd", real="float", dim=d, hdx=h,
+                                                               n=100000, omp=1, lists=k)) for k in ("tight", None))))
+    for omp in (1, 2):
+        row(f"Anderson (depth 20) overhead per iteration / sweep, float, {omp} thr", "<= 0.25",
+            lambda b, n, o=omp: anderson(b, n, o, "full"), lambda b, n, o=omp: anderson(n, n, o, None))
+        row(f"Anderson (depth 20) overhead per iteration, ms, float, {omp} thr", "",
+            lambda b, n, o=omp: anderson(b, None, o, "ms"), lambda b, n, o=omp: anderson(n, None, o, "ms"))
+    for omp in (1, 2):
+        def product(b, n, o=omp):
+            pr, tr = (_lookup(n, f, real="double", omp=o, **k) for f, k in
+                      (("SchurProduct", dict(dim=2, hdx=2, n=100000)), ("Triad", {})))
+            x, y = (metric_value(r, "bytes_per_second") if r else None for r in (pr, tr))
+            return x / y if x and y else None
+
+        def assembly(b, n, o=omp):
+            a = ms(_lookup(n, "SchurSetup", real="double", dim=2, hdx=2, n=100000, omp=o), "assembly_ms")
+            s = _lookup(n, "GradDiv", path="simd", real="double", dim=2, hdx=2, n=100000, omp=o, lists=None)
+            t = metric_value(s, "real_time") if s else None
+            return a / t if a and t else None
+        row(f"Schur product with K: bytes/s / triad's, double, {omp} thr", ">= 0.7", None, product)
+        row(f"Schur assembly of G / sweep of the same particles, double, {omp} thr", "<= 1.5", None, assembly)
+    for dim, hdx in ((2, 2), (3, 1.3)):
+        row(f"{dim}D sweep: double / float, 1 thr", ">= 0.5",
+            lambda b, n, d=dim, h=hdx: sweep_ratio(b, d, h, ("double", 1), ("float", 1)),
+            lambda b, n, d=dim, h=hdx: sweep_ratio(n, d, h, ("double", 1), ("float", 1)))
+        row(f"{dim}D sweep: 2 thr / 1 thr, float", ">= 1.8",
+            lambda b, n, d=dim, h=hdx: sweep_ratio(b, d, h, ("float", 2), ("float", 1)),
+            lambda b, n, d=dim, h=hdx: sweep_ratio(n, d, h, ("float", 2), ("float", 1)))
+    return rows
+
+
+def format_side_by_side(rows, labels=("base", "now")):
+    def cell(v):
+        if v is None:
+            return "-"
+        m, lo, hi = v
+        return f"{m:.3g} ({lo:.3g}-{hi:.3g})" if lo != hi else f"{m:.3g}"
+
+    def met(goal, v):
+        if not goal or v is None:
+            return ""
+        bound = float(goal.split()[1])
+        return "met" if (v[0] >= bound if goal.startswith(">=") else v[0] <= bound) else "**not met**"
+
+    out = [f"| target (N = 1e5) | goal | {labels[0]} | {labels[1]} | |", "|---|---|---|---|---|"]
+    for target, goal, b, n in rows:
+        out.append(f"| {target} | {goal} | {cell(b)} | {cell(n)} | {met(goal, n)} |")
+    return "\n".join(out)
 
 
 def format_targets(results):
