@@ -124,6 +124,54 @@ struct Operators {
 // formulas on a jittered lattice (no lattice symmetry to hide an error). Bound: both sides are
 // sums of ~50^2 terms of mixed signs in double; 1e-11 of the largest entry is far above their
 // rounding (~1e-13) and far below any wrong term.
+// The preconditioner's pairs (neighbour_pairs) from the cell list's runs, where the positions are
+// within the lists' reach, are the same pairs in the same order, with the same separations, as
+// from the whole candidate ranges (taken where they are not): every pair within the support,
+// each once. Tight lists included.
+TEST(NeighbourPairs, RunsAndCandidateRangesGiveTheSamePairs) {
+  Lattice L = lattice(30, 0.3, 11u);
+  CellListOptions<double, 2> o;
+  o.radius = 2 * L.h;
+  o.skin = 0.25 * L.h;
+  CellList<double, 2> cells(o);
+  ParticleView<double, 2> v;
+  v.n_owned = v.n_total = std::size_t(L.n);
+  v.x = {L.x[0].data(), L.x[1].data()};
+  cells.sort(v);
+  std::mt19937 gen(4);
+  std::uniform_real_distribution<double> uni(-1.0, 1.0);
+  for (int d = 0; d < 2; ++d)
+    for (double& xi : L.x[std::size_t(d)]) xi += 0.14 * o.skin * uni(gen);  // |moved| < 0.2 skin
+  const std::array<const double*, 2> x{L.x[0].data(), L.x[1].data()};
+  const auto pairs = [&](double list_skin) {
+    cells.set_list_skin(list_skin);
+    NeighbourPairs<2> p;
+    neighbour_pairs<double, 2>(cells, x, std::size_t(L.n), double(o.radius), p);
+    return p;
+  };
+  cells.set_list_skin(0.1 * o.skin);
+  ASSERT_FALSE(cells.lists_valid(x));
+  const NeighbourPairs<2> ranges = pairs(0.1 * o.skin);
+  const NeighbourPairs<2> brute = brute_pairs(L);
+  ASSERT_EQ(ranges.start, brute.start);
+  for (int i = 0; i < L.n; ++i) {
+    std::vector<std::uint32_t> a(ranges.j.begin() + long(ranges.start[std::size_t(i)]),
+                                 ranges.j.begin() + long(ranges.start[std::size_t(i) + 1]));
+    std::vector<std::uint32_t> b(brute.j.begin() + long(brute.start[std::size_t(i)]),
+                                 brute.j.begin() + long(brute.start[std::size_t(i) + 1]));
+    std::sort(a.begin(), a.end());
+    ASSERT_EQ(a, b) << "particle " << i;
+  }
+  for (double list_skin : {o.skin, 0.5 * o.skin}) {
+    cells.set_list_skin(list_skin);
+    ASSERT_TRUE(cells.lists_valid(x)) << list_skin;
+    const NeighbourPairs<2> runs = pairs(list_skin);
+    EXPECT_EQ(runs.start, ranges.start) << list_skin;
+    EXPECT_EQ(runs.j, ranges.j) << list_skin;
+    EXPECT_TRUE(runs.r == ranges.r) << list_skin;
+  }
+}
+
 TEST(AcousticSchur, IsTheLinearisedStepOfTheSphOperators) {
   const Lattice L = lattice(14, 0.2, 7u);
   std::vector<double> c2(std::size_t(L.n));
