@@ -7,6 +7,7 @@
 #include <random>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -124,11 +125,9 @@ struct Operators {
 // formulas on a jittered lattice (no lattice symmetry to hide an error). Bound: both sides are
 // sums of ~50^2 terms of mixed signs in double; 1e-11 of the largest entry is far above their
 // rounding (~1e-13) and far below any wrong term.
-// The preconditioner's pairs (neighbour_pairs) from the cell list's runs, where the positions are
-// within the lists' reach, are the same pairs in the same order, with the same separations, as
-// from the whole candidate ranges (taken where they are not): every pair within the support,
-// each once. Tight lists included.
-TEST(NeighbourPairs, RunsAndCandidateRangesGiveTheSamePairs) {
+// The preconditioner's pairs (neighbour_pairs) at positions moved since the sort (within skin/2):
+// every pair within the support, each once, with its separation.
+TEST(NeighbourPairs, EveryPairWithinTheSupportOnce) {
   Lattice L = lattice(30, 0.3, 11u);
   CellListOptions<double, 2> o;
   o.radius = 2 * L.h;
@@ -143,32 +142,19 @@ TEST(NeighbourPairs, RunsAndCandidateRangesGiveTheSamePairs) {
   for (int d = 0; d < 2; ++d)
     for (double& xi : L.x[std::size_t(d)]) xi += 0.14 * o.skin * uni(gen);  // |moved| < 0.2 skin
   const std::array<const double*, 2> x{L.x[0].data(), L.x[1].data()};
-  const auto pairs = [&](double list_skin) {
-    cells.set_list_skin(list_skin);
-    NeighbourPairs<2> p;
-    neighbour_pairs<double, 2>(cells, x, std::size_t(L.n), double(o.radius), p);
-    return p;
-  };
-  cells.set_list_skin(0.1 * o.skin);
-  ASSERT_FALSE(cells.lists_valid(x));
-  const NeighbourPairs<2> ranges = pairs(0.1 * o.skin);
+  ASSERT_TRUE(cells.still_valid(x));
+  NeighbourPairs<2> pairs;
+  neighbour_pairs<double, 2>(cells, x, std::size_t(L.n), double(o.radius), pairs);
   const NeighbourPairs<2> brute = brute_pairs(L);
-  ASSERT_EQ(ranges.start, brute.start);
+  ASSERT_EQ(pairs.start, brute.start);
   for (int i = 0; i < L.n; ++i) {
-    std::vector<std::uint32_t> a(ranges.j.begin() + long(ranges.start[std::size_t(i)]),
-                                 ranges.j.begin() + long(ranges.start[std::size_t(i) + 1]));
-    std::vector<std::uint32_t> b(brute.j.begin() + long(brute.start[std::size_t(i)]),
-                                 brute.j.begin() + long(brute.start[std::size_t(i) + 1]));
+    std::vector<std::pair<std::uint32_t, std::array<double, 2>>> a, b;
+    for (std::size_t p = pairs.start[std::size_t(i)]; p < pairs.start[std::size_t(i) + 1]; ++p) {
+      a.emplace_back(pairs.j[p], pairs.r[p]);
+      b.emplace_back(brute.j[p], brute.r[p]);
+    }
     std::sort(a.begin(), a.end());
     ASSERT_EQ(a, b) << "particle " << i;
-  }
-  for (double list_skin : {o.skin, 0.5 * o.skin}) {
-    cells.set_list_skin(list_skin);
-    ASSERT_TRUE(cells.lists_valid(x)) << list_skin;
-    const NeighbourPairs<2> runs = pairs(list_skin);
-    EXPECT_EQ(runs.start, ranges.start) << list_skin;
-    EXPECT_EQ(runs.j, ranges.j) << list_skin;
-    EXPECT_TRUE(runs.r == ranges.r) << list_skin;
   }
 }
 

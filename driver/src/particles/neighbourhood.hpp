@@ -79,58 +79,20 @@ void resize_for_refill(V& v, std::size_t n) {
   v.resize(n);
 }
 
-// Into out, whose buffers are reused. While x is within the lists' reach of the sort
-// (CellList::lists_valid), from the cell list's runs (its pair list of width 1: the candidate
-// ranges clipped and trimmed, in the same order, so the same pairs in the same order); else from
-// the whole candidate ranges.
+// Into out, whose buffers are reused.
 template <class Real, int Dim>
 void neighbour_pairs(const CellList<Real, Dim>& cells, const std::array<const Real*, Dim>& x, std::size_t n,
                      double radius, NeighbourPairs<Dim>& out) {
   if (n >= std::size_t(UINT32_MAX)) throw std::length_error("too many particles for a pair list");
   out.start.assign(n + 1, 0);
   const double r2max = radius * radius;
-  // Candidate j of particle i, with its range's periodic shift: counted (pass 0) or written at
-  // out[at] (pass 1) when closer than radius.
-  const auto candidate = [&](int pass, std::size_t i, std::size_t j, const std::array<Real, Dim>& shift,
-                             std::size_t& at, std::size_t& count) {
-    if (j == i) return;
-    std::array<double, Dim> d;
-    double r2 = 0;
-    for (int k = 0; k < Dim; ++k) {
-      d[k] = double(x[k][i]) - double(shift[k]) - double(x[k][j]);
-      r2 += d[k] * d[k];
-    }
-    if (!(r2 < r2max)) return;
-    if (pass == 1) {
-      out.j[at] = std::uint32_t(j);
-      out.r[at++] = d;
-    } else {
-      ++count;
-    }
-  };
-  const bool runs = n == cells.n_owned() && n > 0 && cells.lists_valid(x);
-  const PairList<Real, Dim>* list = runs ? &cells.pair_list(1) : nullptr;
-  const long long ncells = (long long)cells.num_cells(), nn = (long long)n;
+  const long long ncells = (long long)cells.num_cells();
   // Twice over the same candidates: count, then fill at the counted offsets.
   for (int pass = 0; pass < 2; ++pass) {
     if (pass == 1) {
       for (std::size_t i = 0; i < n; ++i) out.start[i + 1] += out.start[i];
       resize_for_refill(out.j, out.start[n]);
       resize_for_refill(out.r, out.start[n]);
-    }
-    if (runs) {
-#pragma omp parallel for schedule(static)
-      for (long long ii = 0; ii < nn; ++ii) {
-        const std::size_t i = std::size_t(ii);
-        std::size_t at = pass == 1 ? out.start[i] : 0, count = 0;
-        for (std::size_t k = list->start[i]; k < list->start[i + 1]; ++k) {
-          const PairItem it = list->items[k];
-          for (std::size_t j = std::size_t(it.j0) + it.lo, je = std::size_t(it.j0) + it.hi; j < je && j < n; ++j)
-            candidate(pass, i, j, list->shifts[it.shift], at, count);
-        }
-        if (pass == 0) out.start[i + 1] = count;
-      }
-      continue;
     }
 #pragma omp parallel
     {
@@ -143,7 +105,22 @@ void neighbour_pairs(const CellList<Real, Dim>& cells, const std::array<const Re
         for (std::size_t i = b; i < e; ++i) {
           std::size_t at = pass == 1 ? out.start[i] : 0, count = 0;
           for (const auto& rg : ranges)
-            for (std::size_t j = rg.begin; j < rg.end && j < n; ++j) candidate(pass, i, j, rg.shift, at, count);
+            for (std::size_t j = rg.begin; j < rg.end && j < n; ++j) {
+              if (j == i) continue;
+              std::array<double, Dim> d;
+              double r2 = 0;
+              for (int k = 0; k < Dim; ++k) {
+                d[k] = double(x[k][i]) - double(rg.shift[k]) - double(x[k][j]);
+                r2 += d[k] * d[k];
+              }
+              if (!(r2 < r2max)) continue;
+              if (pass == 1) {
+                out.j[at] = std::uint32_t(j);
+                out.r[at++] = d;
+              } else {
+                ++count;
+              }
+            }
           if (pass == 0) out.start[i + 1] = count;
         }
       }
