@@ -44,7 +44,7 @@ void run_steps(benchmark::State& state, ImpactRun<Real>& run, long& iters, long&
   try {
     run.step();  // warm-up: first sort, OpenMP pool
     const double sweep_s0 = run.run.integrator->work().sweeps_s;
-    const long sweeps0 = run.run.integrator->sweeps();
+    const long sweeps0 = sweeps;
     double steps_s = 0;
     InstructionRegion region;
     for (auto _ : state) {
@@ -63,7 +63,7 @@ void run_steps(benchmark::State& state, ImpactRun<Real>& run, long& iters, long&
       sweeps += run.run.integrator->sweeps() - swept0;
     }
     const double sweep_s = run.run.integrator->work().sweeps_s - sweep_s0;
-    const long swept = run.run.integrator->sweeps() - sweeps0;
+    const long swept = sweeps - sweeps0;
     state.counters["sweep_share"] = steps_s > 0 ? sweep_s / steps_s : 0.0;
     state.counters["per_sweep_ms"] = swept > 0 ? 1e3 * sweep_s / double(swept) : 0.0;
     // An inner iteration's wall time over one sweep's (the target of bench/README.md: <= 1.25).

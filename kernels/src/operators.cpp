@@ -141,12 +141,13 @@ PositionArrays<Real, Dim> checked_inputs(const char* op, const CellList<Real, Di
   // Moved too far since the last sort: pairs beyond the candidates would be missed silently.
   const Real limit = Real(0.5) * cells.list_skin();
   const std::size_t moved = cells.first_displaced(x, limit);
-  if (moved < in.n_total)
-    fail(cells.list_skin() == cells.options().skin
-             ? "particle " + std::to_string(moved) + " moved more than skin/2 = " + std::to_string(limit) +
-                   " since the cell list was sorted (sort again when CellList::still_valid() is false)"
-             : "particle " + std::to_string(moved) + " moved more than list_skin/2 = " + std::to_string(limit) +
-                   " since the cell list was sorted (widen the lists when CellList::lists_valid() is false)");
+  if (moved < in.n_total) {
+    const bool whole = cells.list_skin() == cells.options().skin;
+    fail("particle " + std::to_string(moved) + " moved more than " + (whole ? "skin/2" : "list_skin/2") + " = " +
+         std::to_string(limit) + " since the cell list was sorted (" +
+         (whole ? "sort again when CellList::still_valid() is false" : "widen the lists when CellList::lists_valid() is false") +
+         ")");
+  }
   return x;
 }
 

@@ -168,13 +168,9 @@ class Neighbourhood {
     if (Distribution<Real, Dim>* D = P.distribution()) return prepare_distributed(P, xs, *D);
     const auto xp = const_positions(P, xs);
     const bool start = step_started_ || !sorted_;
-    const Real moved = start || rebuild_ == Rebuild::always ? Real(0) : cells_->max_displacement(xp);
-    const bool need = start || rebuild_ == Rebuild::always || !(moved <= Real(0.5) * options_.skin);
+    const bool check = !start && rebuild_ == Rebuild::automatic;
     step_started_ = false;
-    if (!need) {
-      keep_lists(moved);
-      return false;
-    }
+    if (check && keeps_sort(cells_->max_displacement(xp))) return false;
     wrap(P, xs);
     P.apply(cells_->build(xp, P.size(), P.size()), start);
     sorted_ = true;
@@ -218,9 +214,7 @@ class Neighbourhood {
     view.vol = const_cast<Real*>(C[vol]);
     view.p = const_cast<Real*>(C[p]);
     out.div = P[div];
-    const auto t0 = std::chrono::steady_clock::now();
-    if (view.n_owned > 0) grad_div(SimdPath{}, *cells_, kernel, view, out, InputCheck::structure);
-    sweep_s_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (view.n_owned > 0) timed_sweep(kernel, view, out);
     ++sweeps_;
   }
 
@@ -239,10 +233,7 @@ class Neighbourhood {
     in.vol = const_cast<Real*>(vol);
     in.p = const_cast<Real*>(p);
     out.div = div;
-    // The integrators check their states themselves (every mid state and every step end).
-    const auto t0 = std::chrono::steady_clock::now();
-    grad_div(SimdPath{}, *cells_, kernel, in, out, InputCheck::structure);
-    sweep_s_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    timed_sweep(kernel, in, out);
     ++sweeps_;
   }
 
@@ -261,6 +252,15 @@ class Neighbourhood {
   }
 
  private:
+  // The integrators check their states themselves (every mid state and every step end), so the
+  // sweep checks only the structure.
+  template <class Kernel>
+  void timed_sweep(const Kernel& kernel, const ParticleView<Real, Dim>& in, const RateView<Real, Dim>& out) {
+    const auto t0 = std::chrono::steady_clock::now();
+    grad_div(SimdPath{}, *cells_, kernel, in, out, InputCheck::structure);
+    sweep_s_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  }
+
   static std::array<const Real*, Dim> const_positions(const Particles<Real, Dim>& P, const VectorId<Dim>& xs) {
     return P[xs];
   }
@@ -268,15 +268,11 @@ class Neighbourhood {
   bool prepare_distributed(Particles<Real, Dim>& P, const VectorId<Dim>& xs, Distribution<Real, Dim>& D) {
     const Communicator& comm = P.comm();
     const bool start = step_started_ || !sorted_;
-    // Every rank's largest displacement: a ghost's is its owner's (ghosts are refreshed later).
-    Real moved = start || rebuild_ == Rebuild::always ? Real(0) : cells_->max_displacement(const_positions(P, xs));
-    moved = Real(comm.max(double(moved)));
-    const bool need = start || rebuild_ == Rebuild::always || !(moved <= Real(0.5) * options_.skin);
+    const bool check = !start && rebuild_ == Rebuild::automatic;
     step_started_ = false;
-    if (!need) {
-      keep_lists(moved);
+    // Every rank's largest displacement: a ghost's is its owner's (ghosts are refreshed later).
+    if (check && keeps_sort(Real(comm.max(double(cells_->max_displacement(const_positions(P, xs)))))))
       return false;
-    }
     wrap(P, xs);
     if (start) D.migrate(P, xs);
     D.build_halo(P, xs, double(options_.radius) + double(options_.skin));
@@ -300,13 +296,16 @@ class Neighbourhood {
     observed_ = Real(0);
   }
 
-  // Between sorts: the motion seen, and the lists widened if a particle outran them.
-  void keep_lists(Real moved) {
+  // Whether the last sort still holds for particles that moved at most `moved` from it (NaN: no);
+  // if it does, the motion is recorded and the lists are widened if a particle outran them.
+  bool keeps_sort(Real moved) {
+    if (!(moved <= Real(0.5) * options_.skin)) return false;
     observed_ = std::max(observed_, moved);
     if (!(moved <= Real(0.5) * cells_->list_skin())) {
       cells_->set_list_skin(options_.skin);
       ++widenings_;
     }
+    return true;
   }
 
   void check_clumping() {

@@ -409,8 +409,8 @@ std::size_t AcousticSchur<Real, Dim>::coarse_size() const {
 
 template <class Real, int Dim>
 void AcousticSchur<Real, Dim>::assemble(const SchurState<Real, Dim>& s, NeighbourPairs<Dim>& pairs,
-                                        const SphKernel<Real, Dim>& kernel,
-                                        std::chrono::steady_clock::time_point started) {
+                                        const SphKernel<Real, Dim>& kernel) {
+  const auto started = std::chrono::steady_clock::now();
   Impl& m = *impl_;
   const std::size_t n = s.n;
   if (n == 0) throw std::invalid_argument("acoustic preconditioner: no particles");

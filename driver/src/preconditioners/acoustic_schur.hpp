@@ -44,7 +44,7 @@ class AcousticSchur final : public StepPreconditioner<Real, Dim> {
   // when a factorisation fails (a c^2 or density that is not positive, or a singular block).
   void setup(const SchurState<Real, Dim>& s, NeighbourPairs<Dim>& pairs, const SphKernel<Real, Dim>& kernel) override {
     const auto t0 = std::chrono::steady_clock::now();
-    assemble(s, pairs, kernel, t0);
+    assemble(s, pairs, kernel);
     seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }
   void setup(const SchurState<Real, Dim>& s, NeighbourPairs<Dim>&& pairs, const SphKernel<Real, Dim>& kernel) {
@@ -70,8 +70,7 @@ class AcousticSchur final : public StepPreconditioner<Real, Dim> {
   void cycle(const double* b, double* y);
 
  private:
-  void assemble(const SchurState<Real, Dim>& s, NeighbourPairs<Dim>& pairs, const SphKernel<Real, Dim>& kernel,
-                std::chrono::steady_clock::time_point started);
+  void assemble(const SchurState<Real, Dim>& s, NeighbourPairs<Dim>& pairs, const SphKernel<Real, Dim>& kernel);
 
   struct Impl;
   std::unique_ptr<Impl> impl_;
