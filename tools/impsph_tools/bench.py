@@ -634,14 +634,64 @@ def plot(doc, out_dir):
 # The issue's performance targets, from one result file
 
 
-def _lookup(rows, family, **fields):
-    """The first row of the family whose name has these fields; a field given as None must be
-    absent (e.g. solver=None: the relaxed ImpIterations rows, not the Anderson ones)."""
+def _find(rows, family, **fields):
+    """(name's fields, row) of the first row of the family whose name has these fields, or
+    (None, None); a field given as None must be absent (e.g. solver=None: the relaxed
+    ImpIterations rows, not the Anderson ones)."""
     for name, row in rows.items():
         fam, f = parse_name(name)
         if fam == family and all((k not in f) if v is None else f.get(k) == str(v) for k, v in fields.items()):
-            return row
-    return None
+            return f, row
+    return None, None
+
+
+def _lookup(rows, family, **fields):
+    return _find(rows, family, **fields)[1]
+
+
+def _per_iteration_ns(rows, **fields):
+    """Wall time of one inner iteration of an ImpIterations row (its time over its k), in ns."""
+    f, row = _find(rows, "ImpIterations", **fields)
+    t = metric_value(row, "real_time") if row else None
+    return t / float(f.get("k", 1)) if t else None
+
+
+def _sweep_inside_ns(rows, real, omp, lists=None):
+    """The sweep inside the relaxed IMP row's steps (its per_sweep_ms), in ns."""
+    r = _lookup(rows, "ImpIterations", real=real, nx=316, omp=omp, solver=None, lists=lists)
+    v = metric_value(r, "per_sweep_ms") if r else None
+    return 1e6 * v if v else None
+
+
+def _anderson_extra_ns(rows, real, omp):
+    """An Anderson iteration's wall time over a relaxed one's (N = 1e5), in ns."""
+    a = _per_iteration_ns(rows, real=real, nx=316, omp=omp, solver="anderson")
+    r = _per_iteration_ns(rows, real=real, nx=316, omp=omp, solver=None, lists=None)
+    return a - r if a and r else None
+
+
+def _peak(rows, dim, hdx, real="float", omp=1, lists=None):
+    """(useful GFLOP/s of the SIMD sweep at N = 1e5, PeakFma's GFLOP/s) of the same file, or None."""
+    r = _lookup(rows, "GradDiv", path="simd", real=real, dim=dim, hdx=hdx, n=100000, omp=omp, lists=lists)
+    p = _lookup(rows, "PeakFma", real=real, omp=omp)
+    u, g = (metric_value(r, "useful_gflops") if r else None), (metric_value(p, "gflops") if p else None)
+    return (u, g) if u and g else None
+
+
+def _product_over_triad(rows, omp):
+    """The Schur product's bytes/s over the triad's, N = 1e5."""
+    pr = _lookup(rows, "SchurProduct", real="double", dim=2, hdx=2, n=100000, omp=omp)
+    tr = _lookup(rows, "Triad", real="double", omp=omp)
+    x, y = (metric_value(r, "bytes_per_second") if r else None for r in (pr, tr))
+    return x / y if x and y else None
+
+
+def _assembly_in_sweeps(rows, omp):
+    """The Schur set-up's assembly of G over a double GradDiv sweep, N = 1e5."""
+    setup = _lookup(rows, "SchurSetup", real="double", dim=2, hdx=2, n=100000, omp=omp)
+    s = _lookup(rows, "GradDiv", path="simd", real="double", dim=2, hdx=2, n=100000, omp=omp, lists=None)
+    a, t = (metric_value(setup, "assembly_ms") if setup else None), (metric_value(s, "real_time") if s else None)
+    return 1e6 * a / t if a and t else None
 
 
 def targets(doc, base_doc=None):
@@ -673,9 +723,9 @@ def targets(doc, base_doc=None):
         for real in ("float", "double"):
             for omp in (1, 2):
                 r = _lookup(rows, **sweep, real=real, omp=omp)
-                p = _lookup(rows, "PeakFma", real=real, omp=omp)
-                ug, pg = (metric_value(r, "useful_gflops") if r else None), (metric_value(p, "gflops") if p else None)
-                if ug and pg:
+                peak = _peak(rows, dim, hdx, real, omp)
+                if peak:
+                    ug, pg = peak
                     text = f"{dim}D h/dx={hdx} {real} {omp} thr: useful GFLOP/s {ug:.1f} / peak FMA {pg:.1f} = fraction of peak"
                     if real == "float" and omp == 1:
                         check(text, ug / pg, peak_goal)
@@ -714,16 +764,11 @@ def targets(doc, base_doc=None):
     # inside the relaxed row where it has one (per_sweep_ms), else the GradDiv row of the same size.
     for real in ("float", "double"):
         for omp in (1, 2):
-            a = _lookup(rows, "ImpIterations", real=real, nx=316, omp=omp, solver="anderson")
-            r = _lookup(rows, "ImpIterations", real=real, nx=316, omp=omp, solver=None, lists=None)
+            extra = _anderson_extra_ns(rows, real, omp)
             s = _lookup(rows, "GradDiv", path="simd", real=real, dim=2, hdx=2, n=100000, omp=omp, lists=None)
-            ta, tr = (metric_value(x, "real_time") if x else None for x in (a, r))
-            inside = metric_value(r, "per_sweep_ms") if r else None  # ms; metric_value's times are ns
-            ts = 1e6 * inside if inside else (metric_value(s, "real_time") if s else None)
-            if ta and tr and ts:
-                k = float(next(parse_name(n)[1].get("k", 1) for n, x in rows.items() if x is a))
-                check_at_most(f"Anderson overhead per iteration / sweep, 2D N=1e5 {real} {omp} thr",
-                              (ta - tr) / k / ts, 0.25)
+            ts = _sweep_inside_ns(rows, real, omp) or (metric_value(s, "real_time") if s else None)
+            if extra and ts:
+                check_at_most(f"Anderson overhead per iteration / sweep, 2D N=1e5 {real} {omp} thr", extra / ts, 0.25)
     # The Schur preconditioner's pieces (bench_precond.cpp) in sweeps of the same particles; its
     # product against the triad's bandwidth, its assembly of G against a sweep.
     for n in (10000, 100000):
@@ -736,15 +781,11 @@ def targets(doc, base_doc=None):
                 t = metric_value(r, "real_time") if r else None
                 if t and ts:
                     info(f"Schur preconditioner {what} / sweep, 2D N={n} double {omp} thr", t / ts)
-            setup = _lookup(rows, "SchurSetup", real="double", dim=2, hdx=2, n=n, omp=omp)
-            assembly = 1e6 * metric_value(setup, "assembly_ms") if setup and metric_value(setup, "assembly_ms") else None
-            if assembly and ts and n == 100000:
-                check_at_most(f"Schur preconditioner assembly of G / sweep, 2D N={n} double {omp} thr", assembly / ts, 1.5)
-            product = _lookup(rows, "SchurProduct", real="double", dim=2, hdx=2, n=n, omp=omp)
-            triad = _lookup(rows, "Triad", real="double", omp=omp)
-            bw, tbw = (metric_value(x, "bytes_per_second") if x else None for x in (product, triad))
-            if bw and tbw and n == 100000:
-                check(f"Schur product with K, bytes/s / triad's, 2D N={n} double {omp} thr", bw / tbw, 0.7)
+            assembly, product = (_assembly_in_sweeps(rows, omp), _product_over_triad(rows, omp)) if n == 100000 else (None, None)
+            if assembly:
+                check_at_most(f"Schur preconditioner assembly of G / sweep, 2D N={n} double {omp} thr", assembly, 1.5)
+            if product:
+                check(f"Schur product with K, bytes/s / triad's, 2D N={n} double {omp} thr", product, 0.7)
     return out
 
 
@@ -774,7 +815,6 @@ def side_by_side(base_docs, new_docs):
         raise BenchError("sidebyside: give as many --base files as --new files, one pair a round")
     rounds = [(representative_rows(b), representative_rows(n)) for b, n in zip(base_docs, new_docs)]
     ips = lambda r: metric_value(r, "items_per_second") if r else None  # noqa: E731
-    ms = lambda r, k: (1e6 * metric_value(r, k)) if r and metric_value(r, k) else None  # noqa: E731
     imp = dict(real="float", nx=316)
     rows = []
 
@@ -783,24 +823,15 @@ def side_by_side(base_docs, new_docs):
         rows.append((target, goal, b, _median_range([new_fn(b, n) for b, n in rounds])))
 
     def iteration(doc, n, omp, inside):
-        r = _lookup(doc, "ImpIterations", **imp, omp=omp, solver=None, lists=None)
-        sweep = ms(_lookup(n, "ImpIterations", **imp, omp=omp, solver=None, lists=inside), "per_sweep_ms")
-        t = metric_value(r, "real_time") if r else None
-        return t / 20 / sweep if t and sweep else None
+        return _ratio(_per_iteration_ns(doc, **imp, omp=omp, solver=None, lists=None),
+                      _sweep_inside_ns(n, "float", omp, inside))
 
     def anderson(doc, n, omp, inside):  # inside "ms": in milliseconds, not in sweeps
-        a = _lookup(doc, "ImpIterations", **imp, omp=omp, solver="anderson")
-        r = _lookup(doc, "ImpIterations", **imp, omp=omp, solver=None, lists=None)
-        sweep = 1e6 if inside == "ms" else ms(_lookup(n, "ImpIterations", **imp, omp=omp, solver=None, lists=inside),
-                                                 "per_sweep_ms")
-        ta, tr = (metric_value(x, "real_time") if x else None for x in (a, r))
-        return (ta - tr) / 20 / sweep if ta and tr and sweep else None
+        return _ratio(_anderson_extra_ns(doc, "float", omp), 1e6 if inside == "ms" else _sweep_inside_ns(n, "float", omp, inside))
 
     def peak(doc, dim, hdx, lists=None):
-        r = _lookup(doc, "GradDiv", path="simd", real="float", dim=dim, hdx=hdx, n=100000, omp=1, lists=lists)
-        p = _lookup(doc, "PeakFma", real="float", omp=1)
-        u, g = (metric_value(r, "useful_gflops") if r else None), (metric_value(p, "gflops") if p else None)
-        return u / g if u and g else None
+        p = _peak(doc, dim, hdx, lists=lists)
+        return p[0] / p[1] if p else None
 
     def sweep_ratio(doc, dim, hdx, num, den):
         a, b = (ips(_lookup(doc, "GradDiv", path="simd", dim=dim, hdx=hdx, n=100000, real=r, omp=o, lists=None))
@@ -831,19 +862,10 @@ def side_by_side(base_docs, new_docs):
         row(f"Anderson (depth 20) overhead per iteration, ms, float, {omp} thr", "",
             lambda b, n, o=omp: anderson(b, None, o, "ms"), lambda b, n, o=omp: anderson(n, None, o, "ms"))
     for omp in (1, 2):
-        def product(b, n, o=omp):
-            pr, tr = (_lookup(n, f, real="double", omp=o, **k) for f, k in
-                      (("SchurProduct", dict(dim=2, hdx=2, n=100000)), ("Triad", {})))
-            x, y = (metric_value(r, "bytes_per_second") if r else None for r in (pr, tr))
-            return x / y if x and y else None
-
-        def assembly(b, n, o=omp):
-            a = ms(_lookup(n, "SchurSetup", real="double", dim=2, hdx=2, n=100000, omp=o), "assembly_ms")
-            s = _lookup(n, "GradDiv", path="simd", real="double", dim=2, hdx=2, n=100000, omp=o, lists=None)
-            t = metric_value(s, "real_time") if s else None
-            return a / t if a and t else None
-        row(f"Schur product with K: bytes/s / triad's, double, {omp} thr", ">= 0.7", None, product)
-        row(f"Schur assembly of G / sweep of the same particles, double, {omp} thr", "<= 1.5", None, assembly)
+        row(f"Schur product with K: bytes/s / triad's, double, {omp} thr", ">= 0.7", None,
+            lambda b, n, o=omp: _product_over_triad(n, o))
+        row(f"Schur assembly of G / sweep of the same particles, double, {omp} thr", "<= 1.5", None,
+            lambda b, n, o=omp: _assembly_in_sweeps(n, o))
     for dim, hdx in ((2, 2), (3, 1.3)):
         row(f"{dim}D sweep: double / float, 1 thr", ">= 0.5",
             lambda b, n, d=dim, h=hdx: sweep_ratio(b, d, h, ("double", 1), ("float", 1)),
